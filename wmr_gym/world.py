@@ -1,0 +1,138 @@
+"""Worlds: walls as straight segments (indoor spaces are rectilinear, as the thesis says).
+
+A :class:`World` is a tuple of wall segments ``((x1, y1), (x2, y2))`` in metres plus a wall
+thickness. Layouts:
+
+* :func:`thesis_wall` - the single wall of the thesis's wall-following cases, along x = -1;
+* :func:`room` - a rectangular room; following its left wall means driving clockwise;
+* :func:`l_room` - an L-shaped room, with one convex corner the robot must turn left around;
+* :func:`open_floor` - a large square arena (point to pose).
+
+Random layouts take a ``numpy.random.Generator`` (the env's ``np_random``), never global state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["World", "thesis_wall", "room", "l_room", "open_floor", "random_wall_follow_world"]
+
+Point = tuple[float, float]
+Segment = tuple[Point, Point]
+
+
+@dataclass(frozen=True)
+class World:
+    """Static walls. ``walls`` are segments in metres, ``wall_thickness_m`` their full thickness."""
+
+    walls: tuple[Segment, ...]
+    wall_thickness_m: float = 0.2
+    name: str = "custom"
+    # For wall following: the wall path the robot keeps on its left, as a closed or open polyline
+    # of vertices, traversed in driving direction (empty if not a wall-following world).
+    follow_path: tuple[Point, ...] = ()
+    follow_closed: bool = False
+
+    def __post_init__(self) -> None:
+        if self.wall_thickness_m <= 0 or not np.isfinite(self.wall_thickness_m):
+            raise ValueError(f"World.wall_thickness_m must be > 0, got {self.wall_thickness_m!r}")
+        for seg in self.walls:
+            (x1, y1), (x2, y2) = seg
+            if not np.all(np.isfinite([x1, y1, x2, y2])):
+                raise ValueError(f"World wall {seg!r} has a non-finite coordinate")
+            if (x1, y1) == (x2, y2):
+                raise ValueError(f"World wall {seg!r} has zero length")
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) over all walls."""
+        pts = np.array([p for seg in self.walls for p in seg], dtype=float).reshape(-1, 2)
+        return (
+            float(pts[:, 0].min()),
+            float(pts[:, 1].min()),
+            float(pts[:, 0].max()),
+            float(pts[:, 1].max()),
+        )
+
+    def distance_to_walls(self, x: float, y: float) -> float:
+        """Euclidean distance from (x, y) to the nearest wall's centre line (m)."""
+        best = np.inf
+        p = np.array([x, y])
+        for (x1, y1), (x2, y2) in self.walls:
+            a, b = np.array([x1, y1]), np.array([x2, y2])
+            t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+            best = min(best, float(np.linalg.norm(p - (a + t * (b - a)))))
+        return best
+
+
+def _polygon_walls(vertices: list[Point]) -> tuple[Segment, ...]:
+    n = len(vertices)
+    return tuple((vertices[i], vertices[(i + 1) % n]) for i in range(n))
+
+
+def thesis_wall(x_m: float = -1.0, y_min_m: float = -10.0, y_max_m: float = 30.0) -> World:
+    """The thesis's wall (SPEC 7): the line x = -1 m, to the robot's left when it drives along +y."""
+    return World(
+        walls=(((x_m, y_min_m), (x_m, y_max_m)),),
+        name="thesis_wall",
+        follow_path=((x_m, y_min_m), (x_m, y_max_m)),
+        follow_closed=False,
+    )
+
+
+def room(width_m: float = 12.0, height_m: float = 10.0, origin: Point = (0.0, 0.0)) -> World:
+    """Rectangle with its lower-left corner at ``origin``. Followed clockwise (wall on the left)."""
+    if width_m <= 0 or height_m <= 0:
+        raise ValueError(f"room needs positive size, got {width_m!r} x {height_m!r}")
+    x0, y0 = origin
+    ccw = [(x0, y0), (x0 + width_m, y0), (x0 + width_m, y0 + height_m), (x0, y0 + height_m)]
+    return World(
+        walls=_polygon_walls(ccw), name="room", follow_path=tuple(reversed(ccw)), follow_closed=True
+    )
+
+
+def l_room(
+    width_m: float = 14.0,
+    height_m: float = 12.0,
+    notch_w_m: float = 6.0,
+    notch_h_m: float = 5.0,
+    origin: Point = (0.0, 0.0),
+) -> World:
+    """An L-shaped room: a rectangle with its upper-right ``notch_w x notch_h`` corner cut away."""
+    if not (0 < notch_w_m < width_m and 0 < notch_h_m < height_m):
+        raise ValueError(
+            f"l_room notch {notch_w_m!r} x {notch_h_m!r} must fit inside {width_m!r} x {height_m!r}"
+        )
+    x0, y0 = origin
+    ccw = [
+        (x0, y0),
+        (x0 + width_m, y0),
+        (x0 + width_m, y0 + height_m - notch_h_m),
+        (x0 + width_m - notch_w_m, y0 + height_m - notch_h_m),
+        (x0 + width_m - notch_w_m, y0 + height_m),
+        (x0, y0 + height_m),
+    ]
+    return World(
+        walls=_polygon_walls(ccw),
+        name="l_room",
+        follow_path=tuple(reversed(ccw)),
+        follow_closed=True,
+    )
+
+
+def open_floor(half_size_m: float = 15.0) -> World:
+    """A square arena centred on the origin, large enough that walls matter only when driving off."""
+    h = half_size_m
+    return World(walls=_polygon_walls([(-h, -h), (h, -h), (h, h), (-h, h)]), name="open_floor")
+
+
+def random_wall_follow_world(rng: np.random.Generator) -> World:
+    """A seeded rectilinear room: rectangular or L-shaped, 12-20 m by 10-18 m."""
+    w = float(rng.uniform(12.0, 20.0))
+    h = float(rng.uniform(10.0, 18.0))
+    if rng.random() < 0.5:
+        return room(w, h)
+    nw = float(rng.uniform(0.3, 0.5)) * w
+    nh = float(rng.uniform(0.3, 0.5)) * h
+    return l_room(w, h, nw, nh)
