@@ -102,7 +102,7 @@ def test_wall_contact_detected_and_no_tunnelling_at_top_speed():
     v_top = P.max_straight_speed_m_per_s
     plant.reset(x_m=2.0, y_m=0.0, theta_rad=math.pi, v_m_per_s=v_top)  # straight at the wall
     hit = False
-    surface = -1.0 + 0.5 * world.wall_thickness_m
+    surface = -1.0  # thesis_wall puts the surface on x = -1
     deepest = 0.0
     for _ in range(200):
         plant.step(30.0, 30.0, 1)

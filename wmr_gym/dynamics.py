@@ -266,27 +266,20 @@ def inverse_dynamics_minnorm(
     return winv * (np.swapaxes(z, -1, -2) @ lam[..., None])[..., 0]
 
 
-def _solve(p: RobotParams, st: _State, v, w, vdot, wdot, r1, r2, weights) -> ContactSolution:
-    """Particular solution + projection off the load-sharing null direction (see module doc)."""
-    la, h, beta = p.half_track_m, p.com_height_m, p.gear_ratio
+class _Null(NamedTuple):
+    """The load-sharing null direction of Z at one state (N += (-1, -1, 1, 1), see module doc)."""
+
+    et1: Any
+    et2: Any
+    e1x: Any
+    e2x: Any
+    ey: Any
+    den: Any
+
+
+def _null(p: RobotParams, st: _State, r1: float, r2: float, weights: DynamicsWeights) -> _Null:
+    la, beta = p.half_track_m, p.gear_ratio
     kd, xr = p.coulomb_friction_coeff + p.rolling_friction_coeff, p.rolling_friction_coeff
-    cy, le = p.castor_y_offset_m, p.castor_x_offset_m
-    m, iz, mg = p.total_mass_kg, p.yaw_inertia_kg_m2, p.weight_n
-    mw, xv = p.wheel_mass_kg, p.viscous_friction_kg_per_s
-    # normal loads with N1 + N2 = N3 + N4 = Mg / 2
-    d34 = -h * m * vdot / le  # N3 - N4 (pitch)
-    d21 = (-h * m * v * w - cy * d34) / la  # N2 - N1 (roll)
-    n1, n2 = 0.25 * mg - 0.5 * d21, 0.25 * mg + 0.5 * d21
-    n3, n4 = 0.25 * mg + 0.5 * d34, 0.25 * mg - 0.5 * d34
-    fy = 0.5 * (m * v * w + xr * (st.u3y * n3 + st.u4y * n4))
-    sx = m * vdot + xr * (st.u3x * n3 + st.u4x * n4)
-    dx = (iz * wdot + xr * (st.m3 * n3 + st.m4 * n4)) / la
-    f1x, f2x = 0.5 * (sx + dx), 0.5 * (sx - dx)
-    wd1, wd2 = (vdot + la * wdot) / r1, (vdot - la * wdot) / r2
-    t1 = 0.5 * mw * r1 * r1 * wd1 + 0.5 * xv * r1 * r1 * st.w1 + r1 * f1x + kd * r1 * st.s1 * n1
-    t2 = 0.5 * mw * r2 * r2 * wd2 + 0.5 * xv * r2 * r2 * st.w2 + r2 * f2x + kd * r2 * st.s2 * n2
-    t1, t2 = t1 / beta, t2 / beta
-    # null direction: N += (-1, -1, 1, 1), with the forces and torques that keep Z X = b
     e_sx = xr * (st.u3x + st.u4x)
     e_dx = xr * (st.m3 + st.m4) / la
     e1x, e2x = 0.5 * (e_sx + e_dx), 0.5 * (e_sx - e_dx)
@@ -294,18 +287,62 @@ def _solve(p: RobotParams, st: _State, v, w, vdot, wdot, r1, r2, weights) -> Con
     et1 = (r1 * e1x - kd * r1 * st.s1) / beta
     et2 = (r2 * e2x - kd * r2 * st.s2) / beta
     wt, wf = weights
-    num = wt * (t1 * et1 + t2 * et2) + wf * (
-        f1x * e1x + f2x * e2x + 2 * fy * ey - n1 - n2 + n3 + n4
-    )
     den = wt * (et1 * et1 + et2 * et2) + wf * (e1x * e1x + e2x * e2x + 2 * ey * ey + 4.0)
-    c = num / den
+    return _Null(et1, et2, e1x, e2x, ey, den)
+
+
+def _solve(
+    p: RobotParams,
+    st: _State,
+    nl: _Null,
+    v,
+    w,
+    vdot,
+    wdot,
+    r1: float,
+    r2: float,
+    weights: DynamicsWeights,
+    homogeneous: bool = False,
+) -> ContactSolution:
+    """Particular solution + projection off the null direction ``nl`` (see module doc).
+
+    ``homogeneous=True`` drops the terms that do not depend on the accelerations (weight,
+    centripetal, viscous), giving the linear part used by :func:`forward_dynamics`.
+    """
+    la, h, beta = p.half_track_m, p.com_height_m, p.gear_ratio
+    kd, xr = p.coulomb_friction_coeff + p.rolling_friction_coeff, p.rolling_friction_coeff
+    cy, le = p.castor_y_offset_m, p.castor_x_offset_m
+    m, iz = p.total_mass_kg, p.yaw_inertia_kg_m2
+    mw, xv = p.wheel_mass_kg, p.viscous_friction_kg_per_s
+    quarter, vw, visc1, visc2 = (
+        (0.0, 0.0, 0.0, 0.0)
+        if homogeneous
+        else (0.25 * p.weight_n, v * w, 0.5 * xv * r1 * r1 * st.w1, 0.5 * xv * r2 * r2 * st.w2)
+    )
+    # normal loads with N1 + N2 = N3 + N4 = Mg / 2
+    d34 = -h * m * vdot / le  # N3 - N4 (pitch)
+    d21 = (-h * m * vw - cy * d34) / la  # N2 - N1 (roll)
+    n1, n2 = quarter - 0.5 * d21, quarter + 0.5 * d21
+    n3, n4 = quarter + 0.5 * d34, quarter - 0.5 * d34
+    fy = 0.5 * (m * vw + xr * (st.u3y * n3 + st.u4y * n4))
+    sx = m * vdot + xr * (st.u3x * n3 + st.u4x * n4)
+    dx = (iz * wdot + xr * (st.m3 * n3 + st.m4 * n4)) / la
+    f1x, f2x = 0.5 * (sx + dx), 0.5 * (sx - dx)
+    wd1, wd2 = (vdot + la * wdot) / r1, (vdot - la * wdot) / r2
+    t1 = (0.5 * mw * r1 * r1 * wd1 + visc1 + r1 * f1x + kd * r1 * st.s1 * n1) / beta
+    t2 = (0.5 * mw * r2 * r2 * wd2 + visc2 + r2 * f2x + kd * r2 * st.s2 * n2) / beta
+    wt, wf = weights
+    num = wt * (t1 * nl.et1 + t2 * nl.et2) + wf * (
+        f1x * nl.e1x + f2x * nl.e2x + 2 * fy * nl.ey - n1 - n2 + n3 + n4
+    )
+    c = num / nl.den
     return ContactSolution(
-        t1 - c * et1,
-        t2 - c * et2,
-        f1x - c * e1x,
-        f2x - c * e2x,
-        fy - c * ey,
-        fy - c * ey,
+        t1 - c * nl.et1,
+        t2 - c * nl.et2,
+        f1x - c * nl.e1x,
+        f2x - c * nl.e2x,
+        fy - c * nl.ey,
+        fy - c * nl.ey,
         n1 + c,
         n2 + c,
         n3 - c,
@@ -337,7 +374,7 @@ def inverse_dynamics(
     v, w, vdot, wdot = _prep(v, w, vdot, wdot)
     r1, r2 = _radii(params, radius_right_m, radius_left_m)
     st = _state(params, v, w, r1, r2)
-    return _solve(params, st, v, w, vdot, wdot, r1, r2, weights)
+    return _solve(params, st, _null(params, st, r1, r2, weights), v, w, vdot, wdot, r1, r2, weights)
 
 
 def forward_dynamics(
@@ -358,18 +395,18 @@ def forward_dynamics(
     v, w, tau_right, tau_left = _prep(v, w, tau_right, tau_left)
     r1, r2 = _radii(params, radius_right_m, radius_left_m)
     st = _state(params, v, w, r1, r2)
-    c0 = _solve(params, st, v, w, 0.0, 0.0, r1, r2, weights)
-    cv = _solve(params, st, v, w, 1.0, 0.0, r1, r2, weights)
-    cw = _solve(params, st, v, w, 0.0, 1.0, r1, r2, weights)
-    a11, a12 = cv.tau_right - c0.tau_right, cw.tau_right - c0.tau_right
-    a21, a22 = cv.tau_left - c0.tau_left, cw.tau_left - c0.tau_left
+    nl = _null(params, st, r1, r2, weights)
+    c0 = _solve(params, st, nl, v, w, 0.0, 0.0, r1, r2, weights)
+    dv = _solve(params, st, nl, v, w, 1.0, 0.0, r1, r2, weights, homogeneous=True)
+    dw = _solve(params, st, nl, v, w, 0.0, 1.0, r1, r2, weights, homogeneous=True)
+    a11, a12, a21, a22 = dv.tau_right, dw.tau_right, dv.tau_left, dw.tau_left
     b1, b2 = tau_right - c0.tau_right, tau_left - c0.tau_left
     det = a11 * a22 - a12 * a21
     vdot = (a22 * b1 - a12 * b2) / det
     wdot = (a11 * b2 - a21 * b1) / det
     # the solution is affine in the accelerations: combine instead of solving a fourth time
     sol = ContactSolution(
-        *(f0 + (fv - f0) * vdot + (fw - f0) * wdot for f0, fv, fw in zip(c0, cv, cw, strict=True))
+        *(f0 + fv * vdot + fw * wdot for f0, fv, fw in zip(c0, dv, dw, strict=True))
     )
     return vdot, wdot, sol
 

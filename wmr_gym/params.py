@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 __all__ = ["RobotParams", "THESIS_PARAMS"]
 
@@ -83,6 +84,7 @@ class RobotParams:
     wheel_width_m: float = 0.05
     friction_smoothing_speed_m_per_s: float = 0.02  # Coulomb/rolling use tanh(v / this)
     gravity_m_per_s2: float = 9.81
+    yaw_inertia_scale: float = 1.0  # multiplies the computed yaw inertia (domain randomisation)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -110,17 +112,17 @@ class RobotParams:
         return dataclasses.replace(self, **changes)
 
     # --- derived quantities --------------------------------------------------------------------
-    @property
+    @cached_property
     def total_mass_kg(self) -> float:
         """Body + both driven wheels + load (castors are massless here)."""
         return self.body_mass_kg + 2.0 * self.wheel_mass_kg + self.load_mass_kg
 
-    @property
+    @cached_property
     def axle_height_m(self) -> float:
         """Height of the body frame B above the floor: R + l_d (the axle is l_d below B)."""
         return self.wheel_radius_m + self.wheel_z_offset_m
 
-    @property
+    @cached_property
     def com_height_m(self) -> float:
         """Height of the combined centre of mass (body, wheels, load) above the floor."""
         h_body = self.axle_height_m
@@ -133,12 +135,12 @@ class RobotParams:
             + self.load_mass_kg * h_load
         ) / m
 
-    @property
+    @cached_property
     def wheel_spin_inertia_kg_m2(self) -> float:
         """Inertia of one driven wheel about its axle (uniform disc)."""
         return 0.5 * self.wheel_mass_kg * self.wheel_radius_m**2
 
-    @property
+    @cached_property
     def yaw_inertia_kg_m2(self) -> float:
         """Yaw inertia about the centre of mass: body box, both wheels (discs at +/- l_a), load box."""
         width = 2.0 * self.half_track_m
@@ -148,13 +150,13 @@ class RobotParams:
         wheel_own = self.wheel_mass_kg * (3 * self.wheel_radius_m**2 + self.wheel_width_m**2) / 12
         wheels = 2.0 * (wheel_own + self.wheel_mass_kg * self.half_track_m**2)
         load = self.load_mass_kg * (2 * self.load_footprint_m**2) / 12.0
-        return body + wheels + load
+        return (body + wheels + load) * self.yaw_inertia_scale
 
-    @property
+    @cached_property
     def weight_n(self) -> float:
         return self.total_mass_kg * self.gravity_m_per_s2
 
-    @property
+    @cached_property
     def viscous_wheel_torque_coeff_nms(self) -> float:
         """Viscous drive-train torque per unit wheel rate, each wheel: xi_v R^2 / 2 (N m s/rad).
 
@@ -163,7 +165,7 @@ class RobotParams:
         """
         return 0.5 * self.viscous_friction_kg_per_s * self.wheel_radius_m**2
 
-    @property
+    @cached_property
     def rest_normal_loads_n(self) -> tuple[float, float, float, float]:
         """Normal loads (right wheel, left wheel, front castor, rear castor) at rest.
 
@@ -174,7 +176,7 @@ class RobotParams:
         q = self.weight_n / 4.0
         return (q, q, q, q)
 
-    @property
+    @cached_property
     def max_wheel_force_n(self) -> float:
         """Traction of one driven wheel at the torque limit, beta * tau_max / R."""
         return (
@@ -183,7 +185,7 @@ class RobotParams:
             / (self.wheel_radius_m)
         )
 
-    @property
+    @cached_property
     def max_straight_speed_m_per_s(self) -> float:
         """Steady straight speed at the torque limit (viscous balance, ignoring Coulomb/rolling)."""
         return (

@@ -49,6 +49,8 @@ ROBOT_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2
 ROBOT_CATEGORY = 0b01
 WALL_CATEGORY = 0b10
+_WALLS_ONLY = pymunk.ShapeFilter(mask=WALL_CATEGORY)
+_OUTLINE_SAMPLES = ((1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1))
 
 
 @dataclass(frozen=True)
@@ -260,3 +262,38 @@ class PymunkPlant:
         la = self.params.half_track_m
         v, w = self.v_m_per_s, self.w_rad_per_s
         return (v + la * w) / self.radius_right_m, (v - la * w) / self.radius_left_m
+
+    # ------------------------------------------------------------------------------------------
+    def raycast(
+        self, start: tuple[float, float], end: tuple[float, float]
+    ) -> tuple[float, float, float] | None:
+        """First wall hit on the segment start -> end (world frame, m).
+
+        Returns ``(distance_m, normal_x, normal_y)`` (the wall's outward normal at the hit) or
+        ``None``. The robot's own body is never hit.
+        """
+        info = self.space.segment_query_first(start, end, 0.0, _WALLS_ONLY)
+        if info is None:
+            return None
+        dx, dy = end[0] - start[0], end[1] - start[1]
+        n = info.normal
+        return (info.alpha * math.hypot(dx, dy), n.x, n.y)
+
+    def clearance(self, max_distance_m: float = 2.0) -> float:
+        """Gap (m) between the body and the nearest wall surface, at most ``max_distance_m``.
+
+        Measured from the body outline's four corners and four edge midpoints (0 when touching;
+        a wall corner poking between two sample points is seen late, by at most a few cm).
+        """
+        x, y, th = self.pose
+        c, s = math.cos(th), math.sin(th)
+        lb, la = self.params.half_length_m, self.params.half_track_m
+        best = max_distance_m
+        for bx, by in _OUTLINE_SAMPLES:
+            px, py = bx * lb, by * la
+            q = self.space.point_query_nearest(
+                (x + c * px - s * py, y + s * px + c * py), max_distance_m, _WALLS_ONLY
+            )
+            if q is not None and q.distance < best:
+                best = q.distance
+        return max(best, 0.0)

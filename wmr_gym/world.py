@@ -13,11 +13,20 @@ Random layouts take a ``numpy.random.Generator`` (the env's ``np_random``), neve
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["World", "thesis_wall", "room", "l_room", "open_floor", "random_wall_follow_world"]
+__all__ = [
+    "World",
+    "PathTracker",
+    "thesis_wall",
+    "room",
+    "l_room",
+    "open_floor",
+    "random_wall_follow_world",
+]
 
 Point = tuple[float, float]
 Segment = tuple[Point, Point]
@@ -57,12 +66,12 @@ class World:
 
     def distance_to_walls(self, x: float, y: float) -> float:
         """Euclidean distance from (x, y) to the nearest wall's centre line (m)."""
-        best = np.inf
-        p = np.array([x, y])
+        best = math.inf
         for (x1, y1), (x2, y2) in self.walls:
-            a, b = np.array([x1, y1]), np.array([x2, y2])
-            t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
-            best = min(best, float(np.linalg.norm(p - (a + t * (b - a)))))
+            dx, dy = x2 - x1, y2 - y1
+            t = ((x - x1) * dx + (y - y1) * dy) / (dx * dx + dy * dy)
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            best = min(best, math.hypot(x - x1 - t * dx, y - y1 - t * dy))
         return best
 
 
@@ -71,12 +80,20 @@ def _polygon_walls(vertices: list[Point]) -> tuple[Segment, ...]:
     return tuple((vertices[i], vertices[(i + 1) % n]) for i in range(n))
 
 
-def thesis_wall(x_m: float = -1.0, y_min_m: float = -10.0, y_max_m: float = 30.0) -> World:
-    """The thesis's wall (SPEC 7): the line x = -1 m, to the robot's left when it drives along +y."""
+def thesis_wall(
+    x_m: float = -1.0, y_min_m: float = -10.0, y_max_m: float = 40.0, thickness_m: float = 0.2
+) -> World:
+    """The thesis's wall (SPEC 7): its surface on the line x = -1 m, to the robot's left along +y.
+
+    The segment's centre line lies half a thickness further out, so that sonars (which see the
+    surface) read the thesis's distances.
+    """
+    xc = x_m - 0.5 * thickness_m
     return World(
-        walls=(((x_m, y_min_m), (x_m, y_max_m)),),
+        walls=(((xc, y_min_m), (xc, y_max_m)),),
+        wall_thickness_m=thickness_m,
         name="thesis_wall",
-        follow_path=((x_m, y_min_m), (x_m, y_max_m)),
+        follow_path=((xc, y_min_m), (xc, y_max_m)),
         follow_closed=False,
     )
 
@@ -136,3 +153,54 @@ def random_wall_follow_world(rng: np.random.Generator) -> World:
     nw = float(rng.uniform(0.3, 0.5)) * w
     nh = float(rng.uniform(0.3, 0.5)) * h
     return l_room(w, h, nw, nh)
+
+
+class PathTracker:
+    """Arc length along a wall polyline, followed in its driving direction.
+
+    Keeps the index of the current segment so progress stays continuous through corners and
+    around closed rooms (arc length keeps growing lap after lap).
+    """
+
+    def __init__(self, vertices: tuple[Point, ...], closed: bool) -> None:
+        pts = np.asarray(vertices, dtype=float)
+        if len(pts) < 2:
+            raise ValueError("PathTracker needs at least two vertices")
+        if closed:
+            pts = np.vstack([pts, pts[:1]])
+        self.a = pts[:-1]
+        self.d = pts[1:] - pts[:-1]
+        self.length = np.linalg.norm(self.d, axis=1)
+        self.cum = np.concatenate([[0.0], np.cumsum(self.length)])
+        self.closed = closed
+        self.n = len(self.a)
+        self.index = 0
+        self.laps = 0
+
+    def _project(self, i: int, x: float, y: float) -> tuple[float, float]:
+        ax, ay = self.a[i]
+        dx, dy = self.d[i]
+        t = ((x - ax) * dx + (y - ay) * dy) / (self.length[i] ** 2)
+        t = min(max(t, 0.0), 1.0)
+        px, py = ax + t * dx, ay + t * dy
+        return t, (x - px) ** 2 + (y - py) ** 2
+
+    def locate(self, x: float, y: float) -> None:
+        """Start on the nearest segment (at reset)."""
+        d2 = [self._project(i, x, y)[1] for i in range(self.n)]
+        self.index = int(np.argmin(d2))
+        self.laps = 0
+
+    def update(self, x: float, y: float) -> tuple[float, float]:
+        """Arc length (m) of the nearest point, and the current segment's direction (rad)."""
+        i = self.index
+        j = (i + 1) % self.n if self.closed else min(i + 1, self.n - 1)
+        ti, di = self._project(i, x, y)
+        tj, dj = self._project(j, x, y)
+        if j != i and dj < di and tj > 0.0:
+            if self.closed and j == 0:
+                self.laps += 1
+            self.index, ti = j, tj
+        i = self.index
+        s = self.laps * self.cum[-1] + self.cum[i] + ti * self.length[i]
+        return float(s), float(np.arctan2(self.d[i, 1], self.d[i, 0]))

@@ -1,0 +1,1 @@
+"""Environment classes (imported lazily by the registry's string entry points)."""
