@@ -1,0 +1,208 @@
+import math
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import wmr_gym
+from wmr_gym.envs.wall_follow import WMRWallFollowEnv
+
+IDS = list(wmr_gym.ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("render_mode", [None, "rgb_array", "human"])
+def test_gymnasium_check_env(env_id, render_mode):
+    env = gym.make(env_id, render_mode=render_mode)
+    check_env(env.unwrapped, skip_render_check=False)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = gym.make(env_id)
+    sb3_check(env, warn=True)
+
+
+def test_string_entry_point_form():
+    env = gym.make("wmr_gym:WMRWallFollow-v0")
+    assert env.spec.max_episode_steps == 600
+    env.reset(seed=1)
+
+
+def _rollout(env_id, seed, n=120, **kw):
+    env = gym.make(env_id, **kw)
+    obs, info = env.reset(seed=seed)
+    rng = np.random.default_rng(123)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-0.6, 0.6, 2).astype(np.float32))
+        out.append(np.concatenate([obs, [r], info["pose"]]))
+        if term or trunc:
+            obs, info = env.reset()
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_actions_identical(env_id):
+    a = _rollout(env_id, 7, domain_randomization=True)
+    b = _rollout(env_id, 7, domain_randomization=True)
+    np.testing.assert_array_equal(a, b)
+    c = _rollout(env_id, 8, domain_randomization=True)
+    assert not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_pickle_round_trip(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=3)
+    env.step(env.action_space.sample())
+    clone = pickle.loads(pickle.dumps(env))
+    a = np.array([0.2, -0.1], dtype=np.float32)
+    o1 = env.step(a)[0]
+    o2 = clone.step(a)[0]
+    np.testing.assert_allclose(o1, o2, atol=1e-5)
+
+
+def test_async_vector_env_both_ids():
+    for env_id in IDS:
+        envs = gym.vector.AsyncVectorEnv([lambda i=env_id: gym.make(i) for _ in range(2)])
+        obs, _ = envs.reset(seed=0)
+        obs, r, term, trunc, info = envs.step(np.zeros((2, 2), dtype=np.float32))
+        assert obs.shape[0] == 2 and np.all(np.isfinite(obs))
+        envs.close()
+
+
+def test_sb3_subproc_vec_env_both_ids():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    for env_id in IDS:
+        venv = make_vec_env("wmr_gym:" + env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+        venv.reset()
+        obs, r, done, info = venv.step(np.zeros((2, 2), dtype=np.float32))
+        assert obs.shape[0] == 2
+        venv.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_nan_action_is_an_error_and_out_of_range_is_clipped(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan, 0.0], dtype=np.float32))
+    _, _, _, _, info = env.step(np.array([5.0, -7.0], dtype=np.float32))
+    assert info["action_clipped"]
+    np.testing.assert_allclose(info["motor_torque"], [30.0, -30.0])
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3, dtype=np.float32))
+
+
+def test_info_contract_and_torque_mapping():
+    env = gym.make("WMRPointToPose-v0", torque_limit_nm=10.0)
+    _, info = env.reset(seed=0)
+    assert "randomization" in info
+    _, _, _, _, info = env.step(np.array([0.5, -0.25], dtype=np.float32))
+    for key in ("pose", "pose_estimate", "motor_torque", "saturated", "reward_terms", "cost",
+                "is_success"):
+        assert key in info
+    np.testing.assert_allclose(info["motor_torque"], [5.0, -2.5])  # left, right
+    assert info["reward_terms"] and math.isfinite(sum(info["reward_terms"].values()))
+
+
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        ({"load_mass_kg": -1.0}, "load_mass_kg"),
+        ({"torque_limit_nm": 45.0}, "torque_limit_nm"),
+        ({"sensor_noise": math.nan}, "sensor_noise"),
+        ({"command_latency_steps": 1.5}, "command_latency_steps"),
+        ({"physics_dt": 0.03}, "physics_dt"),
+        ({"domain_randomization": {"gravity": 0.1}}, "gravity"),
+    ],
+)
+def test_bad_options_name_the_option(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        gym.make("WMRWallFollow-v0", **kwargs)
+
+
+def test_bad_render_mode_named():
+    with pytest.raises(ValueError, match="render_mode"):
+        WMRWallFollowEnv(render_mode="ascii")
+
+
+def test_unknown_option_and_reset_option_are_errors():
+    with pytest.raises(TypeError):
+        gym.make("WMRWallFollow-v0", load_kg=20.0)
+    env = gym.make("WMRPointToPose-v0")
+    with pytest.raises(ValueError, match="colour"):
+        env.reset(seed=0, options={"colour": "red"})
+    with pytest.raises(ValueError, match="case"):
+        env.reset(seed=0, options={"case": "nope"})
+
+
+def test_rates_declared_and_validated():
+    env = gym.make("WMRWallFollow-v0", physics_dt=0.005, control_dt=0.1)
+    assert env.unwrapped.metadata["physics_dt"] == 0.005
+    assert env.unwrapped.metadata["control_dt"] == 0.1
+    assert env.unwrapped.metadata["render_fps"] == 10
+    assert env.unwrapped.n_substeps == 20
+
+
+def test_thesis_cases_selectable():
+    env = gym.make("WMRPointToPose-v0")
+    _, info = env.reset(seed=0, options={"case": "thesis_load"})
+    np.testing.assert_allclose(info["pose"], [0, 0, 0])
+    np.testing.assert_allclose(info["goal"], [1.5, 7.0, math.pi / 2])
+    assert info["params"]["load_mass_kg"] == 20.0
+    env = gym.make("WMRWallFollow-v0")
+    _, info = env.reset(seed=0, options={"case": "thesis_2"})
+    np.testing.assert_allclose(info["pose"], [5.0, 0.0, 0.0])
+
+
+def test_domain_randomization_reported_and_reproducible():
+    env = gym.make("WMRPointToPose-v0", domain_randomization=True)
+    _, i1 = env.reset(seed=5)
+    _, i2 = env.reset(seed=5)
+    _, i3 = env.reset(seed=6)
+    assert i1["randomization"] == i2["randomization"] != i3["randomization"]
+    assert set(i1["randomization"]) >= {"body_mass_scale", "friction_scale", "radius_left_m"}
+
+
+def test_command_latency_delays_torque():
+    env = gym.make("WMRPointToPose-v0", command_latency_steps=2)
+    env.reset(seed=0)
+    a = np.array([0.5, 0.5], dtype=np.float32)
+    torques = [env.step(a)[4]["motor_torque"][0] for _ in range(3)]
+    assert torques == [0.0, 0.0, 15.0]
+
+
+def test_collision_terminates_with_cost():
+    env = gym.make("WMRWallFollow-v0", sensor_noise=0.0)
+    env.reset(seed=0, options={"case": "thesis_1"})
+    info = {}
+    for _ in range(200):  # turn left into the wall at x = -1
+        _, _, term, _, info = env.step(np.array([-0.2, 0.6], dtype=np.float32))
+        if term:
+            break
+    assert term and info["collision"] and info["cost"] == 1.0 and not info["is_success"]
+    assert info["reward_terms"]["collision"] == -10.0
+
+
+def test_rgb_array_shows_the_robot():
+    env = gym.make("WMRWallFollow-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (640, 640, 3) and img.dtype == np.uint8
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 4
+    env.close()
+
+
+def test_reference_distance_reset_option():
+    env = WMRWallFollowEnv()
+    obs, info = env.reset(seed=0, options={"reference_distance_m": 2.0})
+    assert obs[10] == pytest.approx(2.0) and info["reference_distance_m"] == 2.0
