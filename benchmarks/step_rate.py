@@ -53,19 +53,31 @@ def main(argv: list[str] | None = None) -> dict:
             samples[env_id].append(time_steps(env_id, args.steps))
     med = {i: statistics.median(v) for i, v in samples.items()}
     base = med["CartPole-v1"]
-    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
-          f"python {platform.python_version()}, {args.rounds} rounds x {args.steps} steps")
+    print(
+        f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
+        f"python {platform.python_version()}, {args.rounds} rounds x {args.steps} steps"
+    )
     print("| env | median step (us) | steps/s | x CartPole step time |")
     print("|---|---|---|---|")
     rows = []
     for env_id in ids:
         s = med[env_id]
-        rows.append({"env": env_id, "median_step_us": s * 1e6, "steps_per_s": 1 / s,
-                     "ratio_to_cartpole": s / base,
-                     "rounds_us": [x * 1e6 for x in samples[env_id]]})
+        rows.append(
+            {
+                "env": env_id,
+                "median_step_us": s * 1e6,
+                "steps_per_s": 1 / s,
+                "ratio_to_cartpole": s / base,
+                "rounds_us": [x * 1e6 for x in samples[env_id]],
+            }
+        )
         print(f"| {env_id} | {s * 1e6:.1f} | {1 / s:,.0f} | {s / base:.1f} |")
-    out = {"machine": platform.platform(), "rounds": args.rounds, "steps": args.steps,
-           "results": rows}
+    out = {
+        "machine": platform.platform(),
+        "rounds": args.rounds,
+        "steps": args.steps,
+        "results": rows,
+    }
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)

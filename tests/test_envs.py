@@ -107,8 +107,15 @@ def test_info_contract_and_torque_mapping():
     _, info = env.reset(seed=0)
     assert "randomization" in info
     _, _, _, _, info = env.step(np.array([0.5, -0.25], dtype=np.float32))
-    for key in ("pose", "pose_estimate", "motor_torque", "saturated", "reward_terms", "cost",
-                "is_success"):
+    for key in (
+        "pose",
+        "pose_estimate",
+        "motor_torque",
+        "saturated",
+        "reward_terms",
+        "cost",
+        "is_success",
+    ):
         assert key in info
     np.testing.assert_allclose(info["motor_torque"], [5.0, -2.5])  # left, right
     assert info["reward_terms"] and math.isfinite(sum(info["reward_terms"].values()))

@@ -56,8 +56,15 @@ def test_oblique_incidence_gives_no_echo():
 def test_noise_dropouts_and_update_period():
     plant = PymunkPlant(P, thesis_wall())
     plant.reset(x_m=1.0, y_m=0.0, theta_rad=math.pi / 2)
-    spec = SonarSpec(0.0, P.half_track_m, math.pi / 2, noise_std_m=0.05, dropout_prob=0.2,
-                     random_reading_prob=0.0, update_period_s=0.1)
+    spec = SonarSpec(
+        0.0,
+        P.half_track_m,
+        math.pi / 2,
+        noise_std_m=0.05,
+        dropout_prob=0.2,
+        random_reading_prob=0.0,
+        update_period_s=0.1,
+    )
     s = SonarArray((spec,))
     rng = np.random.default_rng(0)
     vals = []

@@ -1,0 +1,271 @@
+"""Time scaling of a reference to the motor-torque limit, three ways (thesis 5.2 and past it).
+
+* :func:`thesis_scaling` - the rule as printed (5-7): ``eta^2 = min_k tau_lim / tau_com(t_k)``
+  (``tau_max / tau`` where tau > 0, ``tau_min / tau`` where tau < 0). It assumes every torque
+  scales by eta^2. Only inertial (and centripetal) terms do; viscous friction scales by eta and
+  Coulomb/rolling friction not at all (SPEC 5), so with this robot's xi_v = 40 kg/s the rule's
+  re-checked torque overshoots the limit whenever it slows a reference down (eta < 1).
+* :func:`uniform_scaling` - the largest *feasible* uniform eta, found by bisection on the exact
+  inverse dynamics of the scaled reference (every term scales as it really does).
+* :func:`time_optimal_scaling` - time-optimal non-uniform retiming along the same path: the
+  phase-plane method (Bobrow; Shin & McKay) on a grid of path positions, with the exact
+  velocity-dependent torque constraints (viscous friction included, which TOPP-RA's
+  ``a s'' + b s'^2 + c`` form cannot express), forward and backward passes that keep each grid
+  interval feasible at both its ends.
+
+Every function returns a :class:`ScalingResult` with the retimed reference and its torque
+re-checked by inverse dynamics on a fine time grid (``check_dt``, default 1 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..dynamics import inverse_dynamics
+from ..params import RobotParams
+from .reference import PhaseTiming, Reference, ScaledTiming, reference_torques
+
+__all__ = [
+    "ScalingResult",
+    "thesis_eta_squared",
+    "thesis_scaling",
+    "uniform_scaling",
+    "time_optimal_scaling",
+    "peak_torque",
+    "scale_reference",
+]
+
+
+@dataclass
+class ScalingResult:
+    """A retimed reference and what its torque really is.
+
+    ``eta`` is the uniform scaler (for ``time_optimal``, the ratio of the original to the new
+    duration, for comparison). ``peak_torque_scaled_nm`` is the largest |tau| of the retimed
+    reference on the check grid; ``violation_nm`` how far it exceeds the limit (0 if not).
+    """
+
+    method: str
+    reference: Reference
+    eta: float
+    travel_time_s: float
+    peak_torque_unscaled_nm: float
+    peak_torque_scaled_nm: float
+    violation_nm: float
+    check_dt_s: float
+    n_infeasible: int = 0
+    profiles: dict | None = None  # time_optimal: s grid, MVC, backward and forward s'
+
+    @property
+    def eta_squared(self) -> float:
+        return self.eta**2
+
+
+def peak_torque(params: RobotParams, ref: Reference, dt: float = 0.001) -> tuple[float, float]:
+    """(peak |tau| over both motors in N m, worst violation of [tau_min, tau_max] in N m)."""
+    sol = reference_torques(params, ref.sample(ref.grid(dt)))
+    tau = np.stack([sol.tau_right, sol.tau_left])
+    over = max(
+        float(np.max(tau - params.motor_torque_max_nm)),
+        float(np.max(params.motor_torque_min_nm - tau)),
+        0.0,
+    )
+    return float(np.max(np.abs(tau))), over
+
+
+def thesis_eta_squared(tau_com: Any, tau_max: float, tau_min: float) -> float:
+    """The thesis's admissible scaler (5-7): the minimum over samples of the per-sample bound.
+
+    ``tau_max / tau`` where tau > 0, ``tau_min / tau`` where tau < 0, no bound where tau = 0.
+    """
+    tau = np.asarray(tau_com, dtype=float).ravel()
+    bounds = np.full(tau.shape, np.inf)
+    pos, neg = tau > 0, tau < 0
+    bounds[pos] = tau_max / tau[pos]
+    bounds[neg] = tau_min / tau[neg]
+    return float(np.min(bounds)) if bounds.size else math.inf
+
+
+def _result(method, params, ref, new_ref, eta, check_dt) -> ScalingResult:
+    peak0, _ = peak_torque(params, ref, check_dt)
+    peak1, over = peak_torque(params, new_ref, check_dt)
+    return ScalingResult(
+        method, new_ref, float(eta), new_ref.duration, peak0, peak1, over, check_dt
+    )
+
+
+def thesis_scaling(params: RobotParams, ref: Reference, check_dt: float = 0.001) -> ScalingResult:
+    """The thesis's rule (5-7) applied literally on the fine grid, then re-checked."""
+    sol = reference_torques(params, ref.sample(ref.grid(check_dt)))
+    eta2 = thesis_eta_squared(
+        np.concatenate([sol.tau_right, sol.tau_left]),
+        params.motor_torque_max_nm,
+        params.motor_torque_min_nm,
+    )
+    eta = math.sqrt(eta2)
+    new = Reference(ref.path, ScaledTiming(ref.timing, eta))
+    return _result("thesis", params, ref, new, eta, check_dt)
+
+
+def uniform_scaling(
+    params: RobotParams,
+    ref: Reference,
+    check_dt: float = 0.001,
+    margin: float = 1.0,
+    tol: float = 1e-6,
+) -> ScalingResult:
+    """The largest uniform eta whose exact torque stays within ``margin`` x the limits.
+
+    The torque of ``s(eta t)`` is evaluated on the original grid points (it is the same motion,
+    just at eta times the speed), so the grid is the same for every eta; bisection in log eta.
+    """
+    t = ref.grid(check_dt)
+    s, sd, sdd = ref.timing.sample(t)
+    g = ref.path.evaluate(s)
+    hi_lim, lo_lim = margin * params.motor_torque_max_nm, margin * params.motor_torque_min_nm
+
+    def feasible(eta: float) -> bool:
+        v, vd = eta * sd, eta**2 * sdd
+        sol = inverse_dynamics(
+            params, v, g["kappa"] * v, vd, g["dkappa_ds"] * v**2 + g["kappa"] * vd
+        )
+        tau = np.stack([sol.tau_right, sol.tau_left])
+        return bool(np.all(tau <= hi_lim) and np.all(tau >= lo_lim))
+
+    lo, hi = 1e-3, 1.0
+    if not feasible(lo):
+        raise ValueError("uniform_scaling: even eta = 1e-3 violates the torque limit")
+    while feasible(hi):
+        lo, hi = hi, 2 * hi
+        if hi > 1e4:
+            raise ValueError("uniform_scaling: no torque bound reached up to eta = 1e4")
+    while hi / lo - 1 > tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if feasible(mid) else (lo, mid)
+    new = Reference(ref.path, ScaledTiming(ref.timing, lo))
+    return _result("uniform", params, ref, new, lo, check_dt)
+
+
+def _accel_bounds(params, kappa, dkappa, sd, lo_lim, hi_lim):
+    """Admissible path accelerations [alpha, beta] at (s, s') for both motors (arrays)."""
+    v = sd
+    w = kappa * v
+    wd0 = dkappa * v * v
+    c = inverse_dynamics(params, v, w, 0.0 * v, wd0)  # s'' = 0
+    c1 = inverse_dynamics(params, v, w, 1.0 + 0.0 * v, wd0 + kappa)  # s'' = 1
+    alpha = np.full(np.shape(v), -np.inf)
+    beta = np.full(np.shape(v), np.inf)
+    for b, a1 in ((c.tau_right, c1.tau_right), (c.tau_left, c1.tau_left)):
+        a = a1 - b  # tau = a s'' + b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up = (hi_lim - b) / a
+            dn = (lo_lim - b) / a
+        pos, neg = a > 1e-12, a < -1e-12
+        beta = np.where(pos, np.minimum(beta, up), np.where(neg, np.minimum(beta, dn), beta))
+        alpha = np.where(pos, np.maximum(alpha, dn), np.where(neg, np.maximum(alpha, up), alpha))
+        # a ~ 0: feasible only if b itself is within the limits
+        bad = ~(pos | neg) & ((b > hi_lim) | (b < lo_lim))
+        alpha = np.where(bad, np.inf, alpha)
+        beta = np.where(bad, -np.inf, beta)
+    return alpha, beta
+
+
+def time_optimal_scaling(
+    params: RobotParams,
+    ref: Reference,
+    n_grid: int = 600,
+    check_dt: float = 0.001,
+    margin: float = 1.0,
+    iterations: int = 3,
+) -> ScalingResult:
+    """Time-optimal retiming along ``ref.path`` from rest to rest within ``margin`` x the limits.
+
+    Reachability analysis in the phase plane (as TOPP-RA, but with the exact velocity-dependent
+    torque constraints, viscous friction included, which TOPP-RA's ``a s'' + b s'^2 + c`` form
+    cannot express). On ``n_grid`` path positions with ``x = s'^2`` and a constant path
+    acceleration ``u`` on each interval (``x_{k+1} = x_k + 2 u ds``), ``u`` admissible at the
+    interval's start:
+
+    1. maximum velocity curve: the largest x at each point where some u is admissible;
+    2. backward pass: the controllable sets ``[0, X_k]``, X_k the largest x (under the curve) from
+       which a deceleration admissible at both ends of the interval still lands in
+       ``[0, X_{k+1}]``, with ``X_N = 0`` (stop at the goal); a short fixed-point iteration per
+       point, since the bounds depend on the speed;
+    3. forward pass from rest: the largest u admissible at both ends of its interval that stays
+       in the controllable set.
+
+    The profile is the pointwise largest one that can still stop, so it is never slower than a
+    uniform scaling of the same path. Between grid points the torque is not constrained; the
+    re-check on the fine time grid (``violation_nm``) measures what that costs (a few mN m at the
+    default grid). ``profiles`` on the result holds the grid, the curve and both passes.
+    """
+    path = ref.path
+    s = np.linspace(0.0, path.length, n_grid)
+    ds = s[1] - s[0]
+    g = path.evaluate(s)
+    kap, dk = g["kappa"], g["dkappa_ds"]
+    hi_lim, lo_lim = margin * params.motor_torque_max_nm, margin * params.motor_torque_min_nm
+
+    def bounds(k, sd):
+        return _accel_bounds(params, kap[k], dk[k], sd, lo_lim, hi_lim)
+
+    # 1. maximum velocity curve (in s')
+    lo = np.zeros(n_grid)
+    hi = np.full(n_grid, min(2.0 * params.max_straight_speed_m_per_s, 200.0))
+    idx = np.arange(n_grid)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        al, be = bounds(idx, mid)
+        ok = al <= be
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    mvc = lo
+    n_bad = 0
+
+    # 2. backward pass: X[k] = largest s'^2 at k from which the interval's constant
+    #    deceleration, admissible at both its ends, still lands in [0, X[k+1]]
+    X = np.zeros(n_grid)
+    for k in range(n_grid - 2, -1, -1):
+        al_end = float(bounds(k + 1, math.sqrt(X[k + 1]))[0])
+        xk = X[k + 1] - 2 * al_end * ds
+        for _ in range(iterations):
+            al_k = float(bounds(k, math.sqrt(max(xk, 0.0)))[0])
+            xk = X[k + 1] - 2 * max(al_k, al_end) * ds
+        X[k] = min(max(xk, 0.0), mvc[k] ** 2)
+    # 3. forward pass from rest: the largest u admissible at both ends that stays controllable
+    x = np.zeros(n_grid)
+    for k in range(n_grid - 1):
+        al, be = bounds(k, math.sqrt(x[k]))
+        u = min(float(be), (X[k + 1] - x[k]) / (2 * ds))
+        for _ in range(iterations):
+            be_end = float(bounds(k + 1, math.sqrt(max(x[k] + 2 * u * ds, 0.0)))[1])
+            u = min(u, be_end)
+        if u < float(al) - 1e-9:
+            n_bad += 1
+        x[k + 1] = max(x[k] + 2 * u * ds, 0.0)
+    sd = np.sqrt(x)
+    timing = PhaseTiming(s, sd)
+    new = Reference(path, timing)
+    eta = ref.duration / timing.duration
+    res = _result("time_optimal", params, ref, new, eta, check_dt)
+    res.n_infeasible = n_bad
+    res.profiles = {"s": s, "mvc": mvc, "controllable": np.sqrt(X), "forward": sd}
+    return res
+
+
+def scale_reference(
+    params: RobotParams, ref: Reference, method: str, **kwargs: Any
+) -> ScalingResult:
+    """Dispatch by name: ``thesis``, ``uniform`` or ``time_optimal``."""
+    if method == "thesis":
+        return thesis_scaling(params, ref, **kwargs)
+    if method == "uniform":
+        return uniform_scaling(params, ref, **kwargs)
+    if method == "time_optimal":
+        return time_optimal_scaling(params, ref, **kwargs)
+    raise ValueError(
+        f"scaling method must be 'thesis', 'uniform' or 'time_optimal', got {method!r}"
+    )
