@@ -336,7 +336,10 @@ class WMRBaseEnv(gym.Env):
     def _info(self, terms: dict[str, float]) -> dict[str, Any]:
         plant = self.plant
         t1, t2 = plant.applied_torque_nm
-        s1, s2 = plant.saturated
+        # at (or, before the plant clipped it, beyond) the torque limit
+        lim = self.torque_limit_nm * (1 - 1e-9)
+        s1 = plant.saturated[0] or abs(t1) >= lim
+        s2 = plant.saturated[1] or abs(t2) >= lim
         return {
             "pose": np.array(plant.pose),
             "pose_estimate": np.array(self.encoders.pose),

@@ -150,8 +150,12 @@ def uniform_scaling(
     return _result("uniform", params, ref, new, lo, check_dt)
 
 
-def _accel_bounds(params, kappa, dkappa, sd, lo_lim, hi_lim):
-    """Admissible path accelerations [alpha, beta] at (s, s') for both motors (arrays)."""
+def _accel_bounds(params, kappa, dkappa, sd, lo_lim, hi_lim, grip=False):
+    """Admissible path accelerations [alpha, beta] at (s, s') for both motors (arrays).
+
+    With ``grip``, states whose centripetal force exceeds the tyre friction on the driven
+    wheels, ``|F1y + F2y| > mu (N1 + N2)``, are inadmissible (alpha > beta): the plant skids there.
+    """
     v = sd
     w = kappa * v
     wd0 = dkappa * v * v
@@ -171,6 +175,10 @@ def _accel_bounds(params, kappa, dkappa, sd, lo_lim, hi_lim):
         bad = ~(pos | neg) & ((b > hi_lim) | (b < lo_lim))
         alpha = np.where(bad, np.inf, alpha)
         beta = np.where(bad, -np.inf, beta)
+    if grip:
+        skid = np.abs(c.fy_right + c.fy_left) > params.tire_friction_coeff * (c.n_right + c.n_left)
+        alpha = np.where(skid, np.inf, alpha)
+        beta = np.where(skid, -np.inf, beta)
     return alpha, beta
 
 
@@ -181,6 +189,7 @@ def time_optimal_scaling(
     check_dt: float = 0.001,
     margin: float = 1.0,
     iterations: int = 3,
+    grip: bool = False,
 ) -> ScalingResult:
     """Time-optimal retiming along ``ref.path`` from rest to rest within ``margin`` x the limits.
 
@@ -199,7 +208,9 @@ def time_optimal_scaling(
        in the controllable set.
 
     The profile is the pointwise largest one that can still stop, so it is never slower than a
-    uniform scaling of the same path. Between grid points the torque is not constrained; the
+    uniform scaling of the same path under the same constraints. ``grip=True`` adds the tyres'
+    lateral friction limit (the plant skids beyond it; the thesis's model has no such limit),
+    which the torque limit alone does not imply on curves at speed. Between grid points the torque is not constrained; the
     re-check on the fine time grid (``violation_nm``) measures what that costs (a few mN m at the
     default grid). ``profiles`` on the result holds the grid, the curve and both passes.
     """
@@ -211,7 +222,7 @@ def time_optimal_scaling(
     hi_lim, lo_lim = margin * params.motor_torque_max_nm, margin * params.motor_torque_min_nm
 
     def bounds(k, sd):
-        return _accel_bounds(params, kap[k], dk[k], sd, lo_lim, hi_lim)
+        return _accel_bounds(params, kap[k], dk[k], sd, lo_lim, hi_lim, grip)
 
     # 1. maximum velocity curve (in s')
     lo = np.zeros(n_grid)

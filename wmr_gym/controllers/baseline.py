@@ -1,0 +1,295 @@
+"""The thesis's baseline controllers, and a Kanayama tracker, as a user's controller would be.
+
+They see only what an agent sees: the observation, and return an action in [-1, 1]^2 (left,
+right), with ``predict(obs, state=None, episode_start=None, deterministic=True) -> (action,
+state)`` like a stable-baselines3 model, so benchmarks treat both alike. The per-episode memory
+(the planned reference, the step count) lives in the returned ``state``; pass it back, and pass
+``state=None`` (or ``episode_start=True``) at an episode's start. What they know besides is the
+robot model (``params``) and the control period, as any model-based controller does.
+
+Point to pose (thesis ch. 5): on the first observation, plan a Hermite path from the
+dead-reckoned pose to the goal with a trapezoidal speed profile, compute its torques by inverse
+dynamics, time-scale it to the torque limit (``scaling``: ``"thesis"`` rule 5-7, ``"uniform"``
+feasible, or ``"time_optimal"``), then track it: computed torque (inverse-dynamics feed-forward)
+plus the PD law (5-8) on the error of the control point P, l_b ahead of the centre of mass,
+through the invertible decoupling matrix (input-output linearisation, thesis 2.3). After the
+reference ends, P is regulated to its goal.
+
+Wall following (thesis ch. 4.2): distance and signed angle of the wall from the two left sonars;
+the heading is steered to an approach angle proportional to the distance error (clamped), which
+makes the distance error a second-order system with natural frequency ``sqrt(k_psi v / L)``;
+speed and yaw-rate commands are tracked by computed torque. When the wall is not seen the robot
+turns left to find it (thesis case 2 starts with the wall behind it); when the front sonar sees
+a wall close ahead (a room's corner) it turns right.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..dynamics import inverse_dynamics
+from ..params import THESIS_PARAMS, RobotParams
+from ..trajectories import HermitePath, Reference, ScalingResult, TrapezoidTiming, scale_reference
+
+__all__ = ["ThesisPointToPose", "KanayamaPointToPose", "ThesisWallFollow"]
+
+
+class _Controller:
+    """``predict`` for one observation or a batch (then ``state`` is a list, one per env)."""
+
+    def _initial_state(self, obs: np.ndarray) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def _act(self, obs: np.ndarray, st: dict[str, Any]) -> np.ndarray:
+        raise NotImplementedError
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float64)
+        if not np.all(np.isfinite(obs)):
+            raise ValueError(f"{type(self).__name__}.predict: observation is not finite: {obs!r}")
+        if obs.ndim == 1:
+            start = episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0])
+            st = self._initial_state(obs) if state is None or start else state
+            return self._act(obs, st).astype(np.float32), st
+        n = obs.shape[0]
+        states = list(state) if state is not None else [None] * n
+        starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool)
+        acts = []
+        for i in range(n):
+            st = self._initial_state(obs[i]) if states[i] is None or starts[i] else states[i]
+            states[i] = st
+            acts.append(self._act(obs[i], st))
+        return np.stack(acts).astype(np.float32), states
+
+    def __call__(self, observation):
+        return self.predict(observation)[0]
+
+
+def _torque_action(params: RobotParams, sol, torque_limit_nm: float) -> np.ndarray:
+    a = np.array([sol.tau_left, sol.tau_right], dtype=np.float64) / torque_limit_nm
+    return np.clip(a, -1.0, 1.0)
+
+
+@dataclass
+class ThesisPointToPose(_Controller):
+    """Plan, time-scale, then computed torque + PD on the control point (thesis 5, 5-8).
+
+    Parameters: ``params`` (robot model, incl. load), ``control_dt`` (s), ``scaling`` method,
+    ``duration_s`` of the unscaled reference (default: from ``nominal_speed_m_per_s``),
+    ``accel_time_s`` of its trapezoid (0.5 s as the thesis), ``omega_n`` (rad/s) and ``zeta``
+    of the PD law, ``torque_fraction`` of the limit the scaled reference may use (1.0 as the
+    thesis; less leaves room for the feedback), ``torque_limit_nm`` the env's action scale.
+    """
+
+    params: RobotParams = THESIS_PARAMS
+    control_dt: float = 0.05
+    scaling: str = "thesis"
+    duration_s: float | None = None
+    accel_time_s: float = 0.5
+    nominal_speed_m_per_s: float = 0.5
+    omega_n: float = 3.0
+    zeta: float = 1.0
+    torque_fraction: float = 1.0
+    torque_limit_nm: float | None = None
+    offset_m: float | None = None
+    last_plan: ScalingResult | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.scaling not in ("thesis", "uniform", "time_optimal"):
+            raise ValueError(
+                f"scaling must be 'thesis', 'uniform' or 'time_optimal', got {self.scaling!r}"
+            )
+        if not 0 < self.torque_fraction <= 1:
+            raise ValueError(f"torque_fraction must be in (0, 1], got {self.torque_fraction!r}")
+        if self.torque_limit_nm is None:
+            self.torque_limit_nm = self.params.motor_torque_max_nm
+        self.b = self.params.half_length_m if self.offset_m is None else self.offset_m
+        if self.b <= 0:
+            raise ValueError(
+                f"offset_m must be > 0 (the decoupling matrix needs it), got {self.b!r}"
+            )
+
+    @classmethod
+    def from_env(cls, env, **kwargs) -> ThesisPointToPose:
+        u = env.unwrapped
+        return cls(
+            params=u.base_params,
+            control_dt=u.control_dt,
+            torque_limit_nm=u.torque_limit_nm,
+            **kwargs,
+        )
+
+    # -- planning ----------------------------------------------------------------------------
+    def plan(self, start, goal) -> ScalingResult:
+        path = HermitePath(tuple(start), tuple(goal))
+        ta = self.accel_time_s
+        dur = self.duration_s or (path.length / self.nominal_speed_m_per_s + ta)
+        ref = Reference(path, TrapezoidTiming(path.length, max(dur, 2 * ta), ta))
+        p = self.params
+        if self.torque_fraction < 1.0:
+            f = self.torque_fraction
+            p = p.replace(
+                motor_torque_max_nm=f * p.motor_torque_max_nm,
+                motor_torque_min_nm=f * p.motor_torque_min_nm,
+            )
+        # the time-optimal plan also respects the tyres' lateral grip, or the plant skids
+        extra = {"grip": True} if self.scaling == "time_optimal" else {}
+        res = scale_reference(p, ref, self.scaling, **extra)
+        self.last_plan = res
+        return res
+
+    def _initial_state(self, obs):
+        start = (obs[7], obs[8], math.atan2(obs[10], obs[9]))
+        goal = (obs[11], obs[12], obs[13])
+        return {"k": 0, "plan": self.plan(start, goal)}
+
+    # -- tracking ----------------------------------------------------------------------------
+    def _reference_at(self, ref: Reference, t: float):
+        if t >= ref.duration:
+            r = ref.sample(ref.duration)
+            return (float(r["x"]), float(r["y"]), float(r["theta"]), 0.0, 0.0, 0.0, 0.0)
+        r = ref.sample(t)
+        return tuple(float(r[k]) for k in ("x", "y", "theta", "v", "w", "vdot", "wdot"))
+
+    def _act(self, obs, st):
+        ref: Reference = st["plan"].reference
+        t = (st["k"] + 0.5) * self.control_dt  # torque held over the coming interval
+        st["k"] += 1
+        xr, yr, thr, vr, wr, vdr, wdr = self._reference_at(ref, t)
+        x, y, th = obs[7], obs[8], math.atan2(obs[10], obs[9])
+        v, w = obs[5], obs[6]
+        return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
+
+    def _track(self, xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w):
+        b = self.b
+        cr, sr, c, s = math.cos(thr), math.sin(thr), math.cos(th), math.sin(th)
+        # control point P and its rates, reference and estimate
+        pr = (xr + b * cr, yr + b * sr)
+        pdr = (vr * cr - b * wr * sr, vr * sr + b * wr * cr)
+        pddr = (
+            vdr * cr - b * wdr * sr - wr * (vr * sr + b * wr * cr),
+            vdr * sr + b * wdr * cr + wr * (vr * cr - b * wr * sr),
+        )
+        p = (x + b * c, y + b * s)
+        pd = (v * c - b * w * s, v * s + b * w * c)
+        kp, kd = self.omega_n**2, 2 * self.zeta * self.omega_n
+        ax = pddr[0] + kd * (pdr[0] - pd[0]) + kp * (pr[0] - p[0])
+        ay = pddr[1] + kd * (pdr[1] - pd[1]) + kp * (pr[1] - p[1])
+        # P'' = M(th) (v', w') + w (-v s - b w c, v c - b w s);  M = [[c, -b s], [s, b c]]
+        ax -= w * (-v * s - b * w * c)
+        ay -= w * (v * c - b * w * s)
+        vdot = c * ax + s * ay
+        wdot = (-s * ax + c * ay) / b
+        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
+        return _torque_action(self.params, sol, self.torque_limit_nm)
+
+
+@dataclass
+class KanayamaPointToPose(ThesisPointToPose):
+    """Same plan and scaling; Kanayama's tracking law (1990) on the CoM pose error instead.
+
+    ``v_c = v_r cos e_th + k_x e_x``, ``w_c = w_r + v_r (k_y e_y + k_th sin e_th)`` with the
+    errors in the robot frame, then a computed-torque velocity loop with gain ``k_vel`` (1/s).
+    A final P regulation on the control point takes over once the reference has ended, where
+    Kanayama's law loses authority (v_r = 0).
+    """
+
+    k_x: float = 2.0
+    k_y: float = 6.0
+    k_th: float = 3.0
+    k_vel: float = 8.0
+
+    def _act(self, obs, st):
+        ref: Reference = st["plan"].reference
+        t = (st["k"] + 0.5) * self.control_dt
+        st["k"] += 1
+        xr, yr, thr, vr, wr, vdr, wdr = self._reference_at(ref, t)
+        x, y, th = obs[7], obs[8], math.atan2(obs[10], obs[9])
+        v, w = obs[5], obs[6]
+        if t >= ref.duration:
+            return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
+        c, s = math.cos(th), math.sin(th)
+        ex = c * (xr - x) + s * (yr - y)
+        ey = -s * (xr - x) + c * (yr - y)
+        eth = (thr - th + math.pi) % (2 * math.pi) - math.pi
+        vc = vr * math.cos(eth) + self.k_x * ex
+        wc = wr + vr * (self.k_y * ey + self.k_th * math.sin(eth))
+        vdot = vdr + self.k_vel * (vc - v)
+        wdot = wdr + self.k_vel * (wc - w)
+        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
+        return _torque_action(self.params, sol, self.torque_limit_nm)
+
+
+@dataclass
+class ThesisWallFollow(_Controller):
+    """Sonar wall following: approach angle from the distance error, computed-torque loops.
+
+    ``target_speed_m_per_s`` cruising speed; ``approach_length_m`` L (approach angle
+    ``psi_des = clamp(e / L, +/- max_approach_rad)``); ``k_psi`` (1/s) heading gain;
+    ``k_vel`` (1/s) velocity-loop gain; ``accel_limit`` (m/s^2) on the speed command;
+    ``corner_turn_radius_m`` for the right turn at a wall ahead.
+    """
+
+    params: RobotParams = THESIS_PARAMS
+    control_dt: float = 0.05
+    target_speed_m_per_s: float = 1.0
+    approach_length_m: float = 1.0
+    max_approach_rad: float = 0.6
+    k_psi: float = 2.0
+    k_vel: float = 6.0
+    accel_limit: float = 1.0
+    corner_turn_radius_m: float = 1.0
+    search_speed_m_per_s: float = 0.4
+    torque_limit_nm: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.torque_limit_nm is None:
+            self.torque_limit_nm = self.params.motor_torque_max_nm
+
+    @classmethod
+    def from_env(cls, env, **kwargs) -> ThesisWallFollow:
+        u = env.unwrapped
+        speed = getattr(u, "target_speed", cls.target_speed_m_per_s)
+        return cls(
+            params=u.base_params,
+            control_dt=u.control_dt,
+            torque_limit_nm=u.torque_limit_nm,
+            target_speed_m_per_s=speed,
+            **kwargs,
+        )
+
+    def _initial_state(self, obs):
+        return {"v_cmd": 0.0, "seen": False, "turning": False}
+
+    def _act(self, obs, st):
+        front, e, psi, valid = obs[2], obs[3], obs[4], obs[5] > 0.5
+        v, w = obs[6], obs[7]
+        d_ref = obs[10]
+        st["seen"] = st["seen"] or valid
+        f_turn = d_ref + self.corner_turn_radius_m - self.params.half_length_m + 0.3
+        if front < f_turn or (st["turning"] and front < f_turn + 1.0):
+            st["turning"] = True
+            v_des = 0.6 * self.target_speed_m_per_s
+            w_des = -v_des / self.corner_turn_radius_m
+        elif valid:
+            st["turning"] = False
+            v_des = self.target_speed_m_per_s
+            psi_des = max(
+                -self.max_approach_rad, min(self.max_approach_rad, e / self.approach_length_m)
+            )
+            w_des = self.k_psi * (psi_des - psi)
+        else:
+            st["turning"] = False
+            # not seen yet: turn left on the spot-ish to find it; lost (a convex corner): go round
+            v_des = self.target_speed_m_per_s * 0.6 if st["seen"] else self.search_speed_m_per_s
+            w_des = v_des / (d_ref if st["seen"] else 0.6)
+        dv = self.accel_limit * self.control_dt
+        st["v_cmd"] = min(max(v_des, st["v_cmd"] - dv), st["v_cmd"] + dv)
+        vdot = self.k_vel * (st["v_cmd"] - v)
+        wdot = self.k_vel * (w_des - w)
+        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
+        return _torque_action(self.params, sol, self.torque_limit_nm)
