@@ -1,0 +1,137 @@
+"""Evaluate a saved agent (with its normalisation statistics) on seeded episodes.
+
+    python -m agents.evaluate PATH --env ID [--episodes 100] [--seed 0] [--json out.json]
+        [--gif episode.gif] [--png trajectories.png]
+
+Episode i is reset with seed ``seed + i``. Prints the success rate, time to goal, tracking
+error, peak torque and the rest of :func:`wmr_gym.evaluation.summarize`; ``--json`` writes the
+summary (``success_rate`` among its keys) and every episode's record.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+import wmr_gym
+from wmr_gym.evaluation import run_episode, summarize
+
+from .policy import ModelLoadError, load_policy
+
+
+def write_gif(env_id: str, policy, seed: int, path: Path, env_kwargs: dict | None = None) -> None:
+    import imageio.v2 as imageio
+
+    env = gym.make(env_id, render_mode="rgb_array", **(env_kwargs or {}))
+    obs, _ = env.reset(seed=seed)
+    frames, state, start = [env.render()], None, True
+    while True:
+        a, state = policy.predict(obs, state=state, episode_start=[start], deterministic=True)
+        start = False
+        obs, _, term, trunc, _ = env.step(a)
+        frames.append(env.render())
+        if term or trunc:
+            break
+    env.close()
+    imageio.mimsave(path, frames[::2], duration=2 * env.unwrapped.control_dt, loop=0)
+
+
+def plot_trajectories(records, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for r in records:
+        xy = [(p[0], p[1]) for p in r.trajectory]
+        if xy:
+            xs, ys = zip(*xy, strict=True)
+            ax.plot(xs, ys, "-", lw=1, color="tab:green" if r.success else "tab:red", alpha=0.6)
+            ax.plot(xs[0], ys[0], "k.", ms=3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title + " (green: success, red: failure)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("path", help="model .zip")
+    ap.add_argument("--env", required=True)
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--gif", default=None, help="write a GIF of the first episode")
+    ap.add_argument("--png", default=None, help="write a PNG of the episodes' trajectories")
+    args = ap.parse_args(argv)
+    if args.episodes < 1:
+        ap.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.env not in gym.registry:
+        ap.error(f"unknown env {args.env!r}; wmr_gym registers {wmr_gym.ENV_IDS}")
+    try:
+        policy = load_policy(args.path)
+    except ModelLoadError as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    env = gym.make(args.env)
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+
+        def tqdm(x, **k):
+            return x
+
+    records = [
+        run_episode(
+            env, policy, args.seed + i, name=Path(args.path).name, record_trajectory=bool(args.png)
+        )
+        for i in tqdm(range(args.episodes), desc=f"evaluating on {args.env}", file=sys.stderr)
+    ]
+    summary = summarize(records)
+    summary.update(env=args.env, model=str(args.path), seed=args.seed)
+    print(
+        f"{args.env}: {args.episodes} episodes (seeds {args.seed}..{args.seed + args.episodes - 1})"
+    )
+    for key in (
+        "success_rate",
+        "time_to_goal_s",
+        "final_position_error_m",
+        "final_heading_error_deg",
+        "tracking_error_rms_m",
+        "peak_torque_nm",
+        "saturated_fraction",
+        "energy_j",
+        "collision_rate",
+    ):
+        m, ci = summary[key], summary[f"{key}_ci95"]
+        if not math.isnan(m):
+            print(
+                f"  {key:24s} {m:10.4f}"
+                + (f"  +/- {ci:.4f} (95% CI)" if not math.isnan(ci) else "")
+            )
+    if args.json:
+        out = {
+            "summary": summary,
+            "success_rate": summary["success_rate"],
+            "episodes": [r.as_dict() for r in records],
+        }
+        Path(args.json).write_text(json.dumps(out, indent=2))
+    if args.png:
+        plot_trajectories(records, Path(args.png), f"{args.env}: {Path(args.path).name}")
+    if args.gif:
+        write_gif(args.env, policy, args.seed, Path(args.gif))
+    return summary
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,103 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wmr_gym  # noqa: F401
+from wmr_gym.controllers import KanayamaPointToPose, ThesisPointToPose, ThesisWallFollow
+from wmr_gym.dynamics import inverse_dynamics
+from wmr_gym.evaluation import BadActionError, run_episode, summarize
+from wmr_gym.params import THESIS_PARAMS as P
+
+
+def _run_p2p(ctrl, case, extra_s=3.0, **env_kwargs):
+    """Run to the scaled reference's end plus ``extra_s`` (tolerances tight: no early stop)."""
+    env = gym.make(
+        "WMRPointToPose-v0",
+        position_tolerance_m=1e-3,
+        heading_tolerance_deg=0.01,
+        max_episode_steps=2000,
+        **env_kwargs,
+    )
+    obs, info = env.reset(seed=0, options={"case": case})
+    state, actions, infos = None, [], []
+    while True:
+        a, state = ctrl.predict(obs, state)
+        actions.append(a)
+        obs, _, term, trunc, info = env.step(a)
+        infos.append(info)
+        if term or trunc or len(actions) * 0.05 > state["plan"].travel_time_s + extra_s:
+            break
+    return np.array(actions), infos, state
+
+
+@pytest.mark.parametrize("case,load", [("thesis", 0.0), ("thesis_load", 20.0)])
+@pytest.mark.parametrize("scaling", ["thesis", "uniform"])
+def test_baseline_reaches_thesis_accuracy_without_noise(case, load, scaling):
+    ctrl = ThesisPointToPose(params=P.replace(load_mass_kg=load), scaling=scaling, duration_s=17.0)
+    actions, infos, _ = _run_p2p(ctrl, case, sensor_noise=0.0)
+    x, y, th = infos[-1]["pose"]
+    assert math.hypot(x - 1.5, y - 7.0) < 0.02  # thesis: (0.015, 0.005) and (-0.020, 0.011)
+    assert abs(math.degrees(th - math.pi / 2)) < 1.0
+    assert np.all(np.abs(actions) <= 1.0)  # never commands beyond the limit
+    assert max(np.max(np.abs(i["motor_torque"])) for i in infos) <= 30.0
+
+
+def test_kanayama_second_baseline_also_arrives():
+    ctrl = KanayamaPointToPose(params=P, scaling="uniform", duration_s=17.0)
+    _, infos, _ = _run_p2p(ctrl, "thesis", sensor_noise=0.0)
+    x, y, th = infos[-1]["pose"]
+    assert math.hypot(x - 1.5, y - 7.0) < 0.05 and abs(math.degrees(th - math.pi / 2)) < 2.0
+
+
+def test_commanded_torque_is_what_inverse_dynamics_of_the_reference_needs_when_on_track():
+    """Re-simulate: on the reference with zero error, the command is the feed-forward alone."""
+    ctrl = ThesisPointToPose(params=P, scaling="uniform", duration_s=17.0)
+    res = ctrl.plan((0.0, 0.0, 0.0), (1.5, 7.0, math.pi / 2))
+    ref = res.reference
+    for t in (0.3, 2.0, 4.0):
+        r = ref.sample(t)
+        vals = [float(r[k]) for k in ("x", "y", "theta", "v", "w", "vdot", "wdot")]
+        a = ctrl._track(*vals, vals[0], vals[1], vals[2], vals[3], vals[4])
+        sol = inverse_dynamics(P, vals[3], vals[4], vals[5], vals[6])
+        np.testing.assert_allclose(a * 30.0, [sol.tau_left, sol.tau_right], atol=1e-9)
+
+
+@pytest.mark.parametrize("case", ["thesis_1", "thesis_2"])
+def test_wall_following_cases_converge(case):
+    env = gym.make("WMRWallFollow-v0", sensor_noise=0.0, max_episode_steps=1200)
+    rec = run_episode(env, ThesisWallFollow.from_env(env), 0, options={"case": case})
+    assert rec.success and not rec.collision
+    assert rec.final_position_error_m < 0.1 and abs(rec.final_heading_error_deg) < 5
+
+
+def test_wall_following_random_rooms_with_noise():
+    env = gym.make("WMRWallFollow-v0")
+    recs = [run_episode(env, ThesisWallFollow.from_env(env), s) for s in range(4)]
+    assert summarize(recs)["success_rate"] >= 0.75
+
+
+def test_bad_action_from_a_controller_is_named():
+    class Broken:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.array([np.nan, 0.0]), state
+
+    env = gym.make("WMRPointToPose-v0")
+    with pytest.raises(BadActionError, match="broken"):
+        run_episode(env, Broken(), 0, name="broken")
+
+
+def test_controller_arguments_checked():
+    with pytest.raises(ValueError, match="scaling"):
+        ThesisPointToPose(scaling="fast")
+    with pytest.raises(ValueError, match="torque_fraction"):
+        ThesisPointToPose(torque_fraction=1.5)
+
+
+def test_batched_predict_keeps_one_state_per_env():
+    ctrl = ThesisWallFollow()
+    obs = np.zeros((3, 11), dtype=np.float32)
+    obs[:, 10] = 1.5
+    a, states = ctrl.predict(obs)
+    assert a.shape == (3, 2) and len(states) == 3 and states[0] is not states[1]
