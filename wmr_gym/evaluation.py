@@ -40,7 +40,7 @@ class EpisodeRecord:
     saturated_fraction: float
     energy_j: float
     collision: bool
-    trajectory: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
+    trajectory: list[tuple[float, ...]] = field(default_factory=list, repr=False)
 
     def as_dict(self, with_trajectory: bool = False) -> dict[str, Any]:
         d = asdict(self)

@@ -56,7 +56,7 @@ class _Controller:
             st = self._initial_state(obs) if state is None or start else state
             return self._act(obs, st).astype(np.float32), st
         n = obs.shape[0]
-        states = list(state) if state is not None else [None] * n
+        states: list[Any] = list(state) if state is not None else [None] * n
         starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool)
         acts = []
         for i in range(n):
