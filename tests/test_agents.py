@@ -1,0 +1,209 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wmr_gym  # noqa: F401
+from agents.common import load_hyperparams, parse_literal
+from agents.policy import ModelLoadError, load_policy
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _train(tmp_path, *extra, timeout=300):
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.train",
+        "--env",
+        "WMRPointToPose-v0",
+        "--n-envs",
+        "2",
+        "-n",
+        "512",
+        "--log-folder",
+        str(tmp_path),
+        "--eval-freq",
+        "512",
+        "--eval-episodes",
+        "1",
+        "--save-freq",
+        "512",
+        "--no-progress",
+        *extra,
+    ]
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("train")
+    proc = _train(tmp)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return tmp, proc
+
+
+def test_training_smoke_writes_a_complete_run(trained):
+    tmp, proc = trained
+    run = tmp / "ppo" / "WMRPointToPose-v0_1"
+    for f in (
+        "config.yml",
+        "args.yml",
+        "command.txt",
+        "WMRPointToPose-v0.zip",
+        "WMRPointToPose-v0/vecnormalize.pkl",
+        "best_model.zip",
+        "train_summary.json",
+    ):
+        assert (run / f).is_file(), f
+    assert list((run / "checkpoints").glob("model_*_steps.zip"))
+    assert list((run / "tb").iterdir())  # TensorBoard logs
+    summary = json.loads((run / "train_summary.json").read_text())
+    assert summary["num_timesteps"] == 512 and summary["timesteps_per_s"] > 0
+    assert "timesteps/s" in proc.stdout
+
+
+def test_save_load_round_trip_acts_like_the_model(trained):
+    tmp, _ = trained
+    path = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v0.zip"
+    pol = load_policy(path)
+    assert pol.obs_rms is not None  # the normalisation statistics came along
+    env = gym.make("WMRPointToPose-v0")
+    obs, _ = env.reset(seed=0)
+    a1, _ = pol.predict(obs)
+    a2, _ = pol.model.predict(pol._normalize(obs), deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    assert env.action_space.contains(np.clip(a1, -1, 1).astype(np.float32))
+
+
+def test_resume_continues_the_timestep_count(trained):
+    tmp, _ = trained
+    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v0.zip"
+    proc = _train(tmp, "-i", str(model))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((tmp / "ppo" / "WMRPointToPose-v0_2" / "train_summary.json").read_text())
+    assert summary["num_timesteps"] == 1024
+
+
+def test_evaluate_cli_writes_json(trained, tmp_path):
+    tmp, _ = trained
+    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v0.zip"
+    out = tmp_path / "eval.json"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "agents.evaluate",
+            str(model),
+            "--env",
+            "WMRPointToPose-v0",
+            "--episodes",
+            "2",
+            "--seed",
+            "3",
+            "--json",
+            str(out),
+            "--png",
+            str(tmp_path / "t.png"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = json.loads(out.read_text())
+    assert "success_rate" in res and len(res["episodes"]) == 2
+    assert [e["seed"] for e in res["episodes"]] == [3, 4]
+    assert (tmp_path / "t.png").stat().st_size > 0
+
+
+def test_missing_or_corrupt_model_is_a_clear_error(tmp_path):
+    with pytest.raises(ModelLoadError, match="does not exist"):
+        load_policy(tmp_path / "missing.zip")
+    bad = tmp_path / "bad.zip"
+    bad.write_bytes(b"not a zip at all")
+    with pytest.raises(ModelLoadError, match="not an SB3 model"):
+        load_policy(bad)
+    import zipfile
+
+    fake = tmp_path / "fake.zip"
+    with zipfile.ZipFile(fake, "w") as z:
+        z.writestr("data", "{broken json")
+    with pytest.raises(ModelLoadError, match="could not be loaded"):
+        load_policy(fake)
+    proc = subprocess.run(
+        [sys.executable, "-m", "agents.evaluate", str(bad), "--env", "WMRPointToPose-v0"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2 and "bad.zip" in proc.stderr
+
+
+def test_ctrl_c_saves_model_and_statistics(tmp_path):
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.train",
+        "--env",
+        "WMRWallFollow-v0",
+        "--n-envs",
+        "2",
+        "-n",
+        "1000000",
+        "--log-folder",
+        str(tmp_path),
+        "--eval-freq",
+        "100000000",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    run = tmp_path / "ppo" / "WMRWallFollow-v0_1"
+    try:
+        deadline = time.time() + 120
+        while not (run / "command.txt").exists() and time.time() < deadline:
+            time.sleep(0.2)
+        time.sleep(4.0)  # let it learn a little
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert "interrupted" in err
+    assert (run / "WMRWallFollow-v0.zip").is_file()
+    assert (run / "WMRWallFollow-v0" / "vecnormalize.pkl").is_file()
+    assert json.loads((run / "train_summary.json").read_text())["interrupted"] is True
+    load_policy(run / "WMRWallFollow-v0.zip")
+
+
+def test_hyperparameters_in_rl_zoo_format():
+    for env_id in wmr_gym.ENV_IDS:
+        hp = load_hyperparams("ppo", env_id)
+        assert {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs"} <= set(hp)
+        assert isinstance(parse_literal(hp["policy_kwargs"]), dict)
+    with pytest.raises(KeyError, match="CartPole"):
+        load_hyperparams("ppo", "CartPole-v1")
+
+
+@pytest.mark.skipif(os.environ.get("WMR_SKIP_PRETRAINED") == "1", reason="asked to skip")
+@pytest.mark.parametrize("env_id", wmr_gym.ENV_IDS)
+def test_shipped_pretrained_policy_loads_and_acts(env_id):
+    path = ROOT / "agents" / "pretrained" / f"{env_id}.zip"
+    if not path.is_file():
+        pytest.skip(f"no shipped policy {path.name}")
+    pol = load_policy(path)
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    a, _ = pol.predict(obs)
+    assert a.shape == (2,) and np.all(np.isfinite(a))
