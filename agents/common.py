@@ -70,8 +70,11 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc:
 
 def find_vecnormalize(model_path: Path) -> Path | None:
     """rl-zoo3 keeps ``<run>/<env_id>/vecnormalize.pkl``; we also accept one beside the model."""
+    stem = model_path.stem
     cands = [
         model_path.with_name("vecnormalize.pkl"),
+        # CheckpointCallback: model_<n>_steps.zip beside model_vecnormalize_<n>_steps.pkl
+        model_path.with_name(stem.replace("model_", "model_vecnormalize_", 1) + ".pkl"),
         model_path.parent / model_path.stem / "vecnormalize.pkl",
         model_path.with_suffix(".vecnormalize.pkl"),
     ]

@@ -82,7 +82,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import (
+        BaseCallback,
+        CallbackList,
+        CheckpointCallback,
+        EvalCallback,
+    )
     from stable_baselines3.common.vec_env import VecNormalize
 
     import wmr_gym  # noqa: F401
@@ -162,6 +167,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             if normalize and self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
                 self.eval_env.obs_rms = venv.obs_rms
             return super()._on_step()
+
+    class SaveBestNorm(BaseCallback):
+        """On a new best evaluation, save the statistics the best model was evaluated with."""
+
+        def _on_step(self) -> bool:
+            if normalize:
+                venv.save(str(run / "best_model.vecnormalize.pkl"))
+            return True
 
     per_env = max(1, args.eval_freq // n_envs)
     callbacks = [

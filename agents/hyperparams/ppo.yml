@@ -1,10 +1,11 @@
-# PPO hyperparameters, keyed by env id, in rl-zoo3's format (rl-zoo3 reads this file unchanged:
+# PPO hyperparameters, keyed by env id, in rl-zoo3's format; rl-zoo3 reads this file unchanged:
+#   python -m rl_zoo3.train --algo ppo --env WMRWallFollow-v0 --gym-packages wmr_gym \
+#       -conf agents/hyperparams/ppo.yml
 # The envs' useful torques are a few N m of the +/-30 N m range: a small initial action std
 # (log_std_init -2.3, std 0.1) keeps exploration from spinning the robot at full torque.
-# python -m rl_zoo3.train --algo ppo --env WMRWallFollow-v0 --gym-packages wmr_gym -conf agents/hyperparams/ppo.yml)
 WMRWallFollow-v0:
   n_envs: 8
-  n_timesteps: !!float 1.5e6
+  n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
   n_steps: 256
@@ -21,7 +22,7 @@ WMRWallFollow-v0:
 
 WMRPointToPose-v0:
   n_envs: 8
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
   n_steps: 256

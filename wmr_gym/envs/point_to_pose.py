@@ -66,9 +66,10 @@ class WMRPointToPoseEnv(WMRBaseEnv):
     ## Rewards
     Per control step, the sum of named terms (``info["reward_terms"]``), from the true state:
 
-    * ``approach``: decrease of the distance to the goal this step, m (weight 1);
-    * ``heading``: ``-|heading error| * control_dt`` within 1 m of the goal (weight 0.5);
-    * ``speed_near_goal``: ``-|v| * control_dt`` within 1 m of the goal (weight 0.5);
+    * ``approach``: potential-based shaping (Ng et al. 1999), the increase this step of
+      ``Phi = -(d + n(d) (0.5 |heading error| + 0.2 |v|))`` with ``n(d) = clip(1 - d / 2 m, 0, 1)``:
+      closing the distance, and within 2 m of the goal turning to its heading and slowing down
+      (units: m, m/rad, m per m/s); it cannot change which policy is optimal;
     * ``torque``: ``-mean(action^2) * control_dt`` (weight 0.05);
     * ``time``: ``-0.1 * control_dt``;
     * ``collision``: -10 on touching a wall (ends the episode);
@@ -159,7 +160,8 @@ class WMRPointToPoseEnv(WMRBaseEnv):
         )
 
     def _after_reset(self) -> None:
-        self.d_prev = self._errors()[0]
+        d, eth = self._errors()
+        self.phi_prev = self._potential(d, eth, self.plant.v_m_per_s)
 
     def _errors(self) -> tuple[float, float]:
         """(position error m, heading error rad) from the true pose."""
@@ -196,22 +198,25 @@ class WMRPointToPoseEnv(WMRBaseEnv):
         )
         return np.clip(obs, self._obs_low, self._obs_high)
 
+    def _potential(self, d: float, eth: float, v: float) -> float:
+        """Shaping potential: distance, and within 2 m heading error and speed (m-equivalents)."""
+        near = min(max(1.0 - d / 2.0, 0.0), 1.0)
+        return -(d + near * (0.5 * abs(eth) + 0.2 * abs(v)))
+
     def _task_step(self):
         dt = self.control_dt
         d, eth = self._errors()
-        near = d < 1.0
         v, w = self.plant.v_m_per_s, self.plant.w_rad_per_s
         a = self.last_action
+        phi = self._potential(d, eth, v)
         terms = {
-            "approach": self.d_prev - d,
-            "heading": -0.5 * abs(eth) * dt if near else 0.0,
-            "speed_near_goal": -0.5 * abs(v) * dt if near else 0.0,
+            "approach": phi - self.phi_prev,
             "torque": -0.05 * float(np.mean(a * a)) * dt,
             "time": -0.1 * dt,
             "collision": 0.0,
             "success": 0.0,
         }
-        self.d_prev = d
+        self.phi_prev = phi
         success = bool(
             d < self.position_tolerance_m
             and abs(eth) < self.heading_tolerance_rad

@@ -64,10 +64,11 @@ class WMRWallFollowEnv(WMRBaseEnv):
     Per control step, the sum of named terms (``info["reward_terms"]``), computed from the true
     state:
 
-    * ``progress``: metres of wall followed this step, capped at ``target_speed * control_dt``
-      (weight 1);
-    * ``distance``: ``-|distance error| * control_dt`` (m s, weight 1);
-    * ``heading``: ``-|heading error| * control_dt`` (rad s, weight 0.5);
+    * ``progress``: metres of wall followed this step, capped at ``target_speed * control_dt``,
+      times ``max(0, 1 - |distance error| / 0.5 m) * max(0, cos(heading error))`` (weight 2):
+      progress counts only near the reference line and along the wall;
+    * ``distance``: ``-|distance error| * control_dt`` (m s, weight 0.5);
+    * ``heading``: ``-|heading error| * control_dt`` (rad s, weight 0.2);
     * ``overspeed``: ``-max(0, v - 1.5 target_speed) * control_dt`` (weight 1);
     * ``torque``: ``-mean(action^2) * control_dt`` (weight 0.1);
     * ``collision``: -10 on touching a wall (ends the episode);
@@ -207,10 +208,12 @@ class WMRWallFollowEnv(WMRBaseEnv):
         self.s_prev = progress + self.s0
         v = self.plant.v_m_per_s
         a = self.last_action
+        # progress counts in full only on the reference line, fading to nothing 0.5 m off it
+        on_line = max(0.0, 1.0 - abs(e_d) / 0.5) * max(0.0, math.cos(e_th))
         terms = {
-            "progress": min(ds, self.target_speed * dt),
-            "distance": -abs(e_d) * dt,
-            "heading": -0.5 * abs(e_th) * dt,
+            "progress": 2.0 * min(ds, self.target_speed * dt) * on_line,
+            "distance": -0.5 * abs(e_d) * dt,
+            "heading": -0.2 * abs(e_th) * dt,
             "overspeed": -max(0.0, v - 1.5 * self.target_speed) * dt,
             "torque": -0.1 * float(np.mean(a * a)) * dt,
             "collision": 0.0,
