@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 
 import wmr_gym
-from wmr_gym.evaluation import run_episode, summarize
+from wmr_gym.evaluation import METRICS, run_episode, summarize
 
 from .policy import ModelLoadError, load_policy
 
@@ -102,17 +102,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(
         f"{args.env}: {args.episodes} episodes (seeds {args.seed}..{args.seed + args.episodes - 1})"
     )
-    for key in (
-        "success_rate",
-        "time_to_goal_s",
-        "final_position_error_m",
-        "final_heading_error_deg",
-        "tracking_error_rms_m",
-        "peak_torque_nm",
-        "saturated_fraction",
-        "energy_j",
-        "collision_rate",
-    ):
+    for key in METRICS:
         m, ci = summary[key], summary[f"{key}_ci95"]
         if not math.isnan(m):
             print(
