@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         " ".join(
             shlex.quote(a)
             for a in [
-                sys.executable,
+                "python",
                 "-m",
                 "agents.train",
                 *(argv if argv is not None else sys.argv[1:]),

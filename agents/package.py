@@ -1,0 +1,104 @@
+"""Ship a trained run as a pretrained policy, with its provenance and its evaluation.
+
+    python -m agents.package RUN_DIR [--which final|best] [--episodes 100] [--seed 1000]
+
+Copies the run's model and VecNormalize statistics to ``agents/pretrained/<env>.zip`` and
+``<env>.vecnormalize.pkl``, evaluates it with :mod:`agents.evaluate` over ``--episodes`` seeded
+episodes (seeds ``seed ..``, disjoint from the training and evaluation-callback seeds), writes
+``<env>.json`` (the exact training command, seed, timesteps, wall time, throughput, and the
+evaluation summary) and regenerates ``agents/pretrained/README.md`` from every such file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+from pathlib import Path
+
+from .common import PRETRAINED_DIR, find_vecnormalize
+from .evaluate import main as evaluate_main
+
+
+def render_readme(directory: Path) -> str:
+    lines = [
+        "# Pretrained PPO policies",
+        "",
+        "Written by `python -m agents.package RUN_DIR` from a run of `agents.train`; each row is",
+        "that script's record of the run (`<env>.json`), evaluated by `agents.evaluate` on seeded",
+        "episodes disjoint from the training seeds. Load one with",
+        "`agents.policy.load_policy('agents/pretrained/<env>.zip')` (the VecNormalize statistics",
+        "beside it are loaded too), or compare it with `python -m benchmarks.compare`.",
+        "",
+        "| env | success rate (95% CI) | episodes (seeds) | timesteps | wall time | timesteps/s | "
+        "seed | machine |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    cmds = []
+    for f in sorted(directory.glob("*.json")):
+        rec = json.loads(f.read_text())
+        ev = rec["evaluation"]
+        lines.append(
+            f"| {rec['env']} | {100 * ev['success_rate']:.0f}% "
+            f"(+/- {100 * (ev['success_rate_ci95'] or 0):.0f}) | {ev['episodes']} "
+            f"({rec['eval_seed']}..{rec['eval_seed'] + ev['episodes'] - 1}) | "
+            f"{rec['num_timesteps']:,} | {rec['wall_time_s'] / 60:.1f} min | "
+            f"{rec['timesteps_per_s']:.0f} | {rec['seed']} | {rec['machine']} |"
+        )
+        cmds.append(f"* {rec['env']} ({rec['which']} model of the run): `{rec['command']}`")
+    lines += ["", "Training commands, exactly as run:", "", *cmds, ""]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("run_dir")
+    ap.add_argument("--which", choices=["final", "best"], default="final")
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=1000)
+    ap.add_argument("--dest", default=str(PRETRAINED_DIR))
+    args = ap.parse_args(argv)
+    run = Path(args.run_dir)
+    summary = json.loads((run / "train_summary.json").read_text())
+    env_id = summary["env"]
+    model = run / (f"{env_id}.zip" if args.which == "final" else "best_model.zip")
+    stats = find_vecnormalize(model)
+    if not model.is_file() or stats is None:
+        raise SystemExit(f"{model} or its vecnormalize.pkl is missing")
+    dest = Path(args.dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(model, dest / f"{env_id}.zip")
+    shutil.copyfile(stats, dest / f"{env_id}.vecnormalize.pkl")
+    ev = evaluate_main(
+        [
+            str(dest / f"{env_id}.zip"),
+            "--env",
+            env_id,
+            "--episodes",
+            str(args.episodes),
+            "--seed",
+            str(args.seed),
+        ]
+    )
+    rec = {
+        "env": env_id,
+        "which": args.which,
+        "command": (run / "command.txt").read_text().strip(),
+        "seed": summary["seed"],
+        "num_timesteps": summary["num_timesteps"],
+        "wall_time_s": summary["wall_time_s"],
+        "timesteps_per_s": summary["timesteps_per_s"],
+        "n_envs": summary["n_envs"],
+        "machine": f"{platform.machine()} {platform.system()}, {os.cpu_count()} cores",
+        "eval_seed": args.seed,
+        "evaluation": {k: v for k, v in ev.items() if not isinstance(v, (list, dict))},
+    }
+    (dest / f"{env_id}.json").write_text(json.dumps(rec, indent=2))
+    (dest / "README.md").write_text(render_readme(dest))
+    return rec
+
+
+if __name__ == "__main__":
+    main()
