@@ -15,6 +15,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import shutil
 from pathlib import Path
 
@@ -85,7 +86,10 @@ def main(argv: list[str] | None = None) -> dict:
     rec = {
         "env": env_id,
         "which": args.which,
-        "command": (run / "command.txt").read_text().strip(),
+        # older runs recorded the interpreter's full path; the command is the same with `python`
+        "command": re.sub(
+            r"^\S*/python[0-9.]*\s", "python ", (run / "command.txt").read_text().strip()
+        ),
         "seed": summary["seed"],
         "num_timesteps": summary["num_timesteps"],
         "wall_time_s": summary["wall_time_s"],
