@@ -125,7 +125,10 @@ class ContactSolution(NamedTuple):
 
 def _lib(*xs):
     """``math`` for plain floats (fast scalar path), ``numpy`` otherwise."""
-    return math if all(isinstance(x, (float, int)) for x in xs) else np
+    for x in xs:
+        if type(x) is not float and not isinstance(x, (float, int)):
+            return np
+    return math
 
 
 class _State(NamedTuple):
@@ -351,9 +354,10 @@ def _solve(
 
 
 def _prep(*xs):
-    if all(isinstance(x, (float, int)) for x in xs):
-        return tuple(float(x) for x in xs)
-    return tuple(np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in xs)))
+    for x in xs:
+        if type(x) is not float and not isinstance(x, (float, int)):
+            return tuple(np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in xs)))
+    return tuple(float(x) for x in xs)
 
 
 def inverse_dynamics(
@@ -405,8 +409,8 @@ def forward_dynamics(
     vdot = (a22 * b1 - a12 * b2) / det
     wdot = (a11 * b2 - a21 * b1) / det
     # the solution is affine in the accelerations: combine instead of solving a fourth time
-    sol = ContactSolution(
-        *(f0 + fv * vdot + fw * wdot for f0, fv, fw in zip(c0, dv, dw, strict=True))
+    sol = ContactSolution._make(
+        [f0 + fv * vdot + fw * wdot for f0, fv, fw in zip(c0, dv, dw, strict=True)]
     )
     return vdot, wdot, sol
 
