@@ -27,7 +27,7 @@ pushes ``beta tau_max / R = 667 N`` while ``mu N`` is only about 240 N, so a rea
 numbers would spin its wheels; the plant transmits the traction regardless, and reports
 ``traction_exceeds_friction`` so users can see it.
 
-Wheel encoders: each wheel's angle integrates its rolling rate ``(v -/+ ... ) / R_i`` with the
+Wheel encoders: each wheel's angle integrates its rolling rate ``(v +/- l_a w) / R_i`` with the
 plant's *true* radii (unequal radii are an option), so a radius mismatch bends a straight command
 into an arc that the encoders cannot see (SPEC 6).
 """

@@ -51,6 +51,11 @@ class Renderer:
         xmin, ymin, xmax, ymax = env.world.bounds()
         if env.world.name == "thesis_wall":  # an infinite wall: frame the action instead
             xmin, xmax, ymin, ymax = -3.0, 8.0, -2.0, 12.0
+        goal = getattr(env, "goal", None)
+        if env.world.name == "open_floor" and goal is not None:  # frame start and goal
+            sx, sy = env.trail_true[0]
+            xmin, xmax = min(sx, goal[0]) - 3.0, max(sx, goal[0]) + 3.0
+            ymin, ymax = min(sy, goal[1]) - 3.0, max(sy, goal[1]) + 3.0
         pad = 1.0
         span = max(xmax - xmin, ymax - ymin) + 2 * pad
         self._view = (xmin - pad, ymin - pad, SIZE / span, env.world)
@@ -97,12 +102,31 @@ class Renderer:
             )
         tracker = getattr(env, "tracker", None)
         if tracker is not None and hasattr(env, "reference_m"):
+            # the reference line: each wall segment offset to the robot's side, shortened at
+            # concave (right-turn) corners where the offset lines meet
             off = env.reference_m + 0.5 * env.world.wall_thickness_m
-            for a, d, n in zip(tracker.a, tracker.d, tracker.length, strict=True):
-                u = d / n
+            n = tracker.n
+            units = tracker.d / tracker.length[:, None]
+            for i in range(n):
+                u, a, length = units[i], tracker.a[i], tracker.length[i]
                 nx, ny = u[1], -u[0]  # to the right of the travel direction
-                p = (a[0] + off * nx, a[1] + off * ny)
-                q = (a[0] + d[0] + off * nx, a[1] + d[1] + off * ny)
+                t0, t1 = 0.0, length
+                for j, sign in ((i - 1, 0), (i + 1, 1)):
+                    if not tracker.closed and not 0 <= j < n:
+                        continue
+                    v = units[j % n]
+                    cross = (
+                        (v[0] * u[1] - v[1] * u[0]) if sign == 0 else (u[0] * v[1] - u[1] * v[0])
+                    )
+                    if cross < 0:  # a right turn: shorten this end by the offset
+                        if sign == 0:
+                            t0 = off
+                        else:
+                            t1 = length - off
+                if t1 <= t0:
+                    continue
+                p = (a[0] + t0 * u[0] + off * nx, a[1] + t0 * u[1] + off * ny)
+                q = (a[0] + t1 * u[0] + off * nx, a[1] + t1 * u[1] + off * ny)
                 pg.draw.line(self.surf, GOAL, self._px(*p), self._px(*q), 1)
 
     def _robot(self, env) -> None:

@@ -350,6 +350,7 @@ class WMRBaseEnv(gym.Env):
             "cost": self._cost(),
             "collision": bool(plant.in_contact),
             "skidding": bool(plant.skidding),
+            "traction_exceeds_friction": bool(plant.traction_exceeds_friction),
             "is_success": False,
             "time_s": plant.time_s,
             "energy_j": self.energy_j,
