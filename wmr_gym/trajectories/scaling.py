@@ -243,7 +243,10 @@ def time_optimal_scaling(
         al_end = float(bounds(k + 1, math.sqrt(X[k + 1]))[0])
         xk = X[k + 1] - 2 * al_end * ds
         for _ in range(iterations):
-            al_k = float(bounds(k, math.sqrt(max(xk, 0.0)))[0])
+            # evaluate at or below the curve: above it nothing is admissible (alpha > beta, or
+            # infinite where the tyres would skid)
+            xe = min(max(xk, 0.0), mvc[k] ** 2)
+            al_k = float(bounds(k, math.sqrt(xe))[0])
             xk = X[k + 1] - 2 * max(al_k, al_end) * ds
         X[k] = min(max(xk, 0.0), mvc[k] ** 2)
     # 3. forward pass from rest: the largest u admissible at both ends that stays controllable
