@@ -101,33 +101,9 @@ class Renderer:
                 3,
             )
         tracker = getattr(env, "tracker", None)
-        if tracker is not None and hasattr(env, "reference_m"):
-            # the reference line: each wall segment offset to the robot's side, shortened at
-            # concave (right-turn) corners where the offset lines meet
-            off = env.reference_m + 0.5 * env.world.wall_thickness_m
-            n = tracker.n
-            units = tracker.d / tracker.length[:, None]
-            for i in range(n):
-                u, a, length = units[i], tracker.a[i], tracker.length[i]
-                nx, ny = u[1], -u[0]  # to the right of the travel direction
-                t0, t1 = 0.0, length
-                for j, sign in ((i - 1, 0), (i + 1, 1)):
-                    if not tracker.closed and not 0 <= j < n:
-                        continue
-                    v = units[j % n]
-                    cross = (
-                        (v[0] * u[1] - v[1] * u[0]) if sign == 0 else (u[0] * v[1] - u[1] * v[0])
-                    )
-                    if cross < 0:  # a right turn: shorten this end by the offset
-                        if sign == 0:
-                            t0 = off
-                        else:
-                            t1 = length - off
-                if t1 <= t0:
-                    continue
-                p = (a[0] + t0 * u[0] + off * nx, a[1] + t0 * u[1] + off * ny)
-                q = (a[0] + t1 * u[0] + off * nx, a[1] + t1 * u[1] + off * ny)
-                pg.draw.line(self.surf, GOAL, self._px(*p), self._px(*q), 1)
+        if tracker is not None:  # the reference line the task measures against
+            pts = [tuple(p) for p in tracker.a] + [tuple(tracker.a[-1] + tracker.d[-1])]
+            pg.draw.lines(self.surf, GOAL, False, [self._px(*p) for p in pts], 1)
 
     def _robot(self, env) -> None:
         pg = self.pg

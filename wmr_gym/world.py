@@ -21,6 +21,7 @@ import numpy as np
 __all__ = [
     "World",
     "PathTracker",
+    "offset_polyline",
     "thesis_wall",
     "room",
     "l_room",
@@ -191,8 +192,9 @@ class PathTracker:
         self.index = int(np.argmin(d2))
         self.laps = 0
 
-    def update(self, x: float, y: float) -> tuple[float, float]:
-        """Arc length (m) of the nearest point, and the current segment's direction (rad)."""
+    def update(self, x: float, y: float) -> tuple[float, float, float]:
+        """Arc length (m) of the nearest point, the current segment's direction (rad), and the
+        signed offset (m) from its line, positive to the right of the travel direction."""
         i = self.index
         j = (i + 1) % self.n if self.closed else min(i + 1, self.n - 1)
         ti, di = self._project(i, x, y)
@@ -203,4 +205,39 @@ class PathTracker:
             self.index, ti = j, tj
         i = self.index
         s = self.laps * self.cum[-1] + self.cum[i] + ti * self.length[i]
-        return float(s), float(np.arctan2(self.d[i, 1], self.d[i, 0]))
+        (ax, ay), (dx, dy) = self.a[i], self.d[i]
+        right = (dy * (x - ax) - dx * (y - ay)) / self.length[i]
+        return float(s), math.atan2(dy, dx), float(right)
+
+
+def offset_polyline(
+    vertices: tuple[Point, ...], closed: bool, offset_m: float
+) -> tuple[Point, ...]:
+    """The polyline moved ``offset_m`` to the right of its travel direction, corners joined
+    where the moved lines meet (for a wall followed on the left: the reference line)."""
+    pts = np.asarray(vertices, dtype=float)
+    n = len(pts)
+    segs = [(pts[i], pts[(i + 1) % n]) for i in range(n if closed else n - 1)]
+    lines = []
+    for a, b in segs:
+        u = (b - a) / np.linalg.norm(b - a)
+        normal = np.array([u[1], -u[0]])  # right of travel
+        lines.append((a + offset_m * normal, u))
+    out = []
+    m = len(lines)
+    for k in range(n):
+        if not closed and k == 0:
+            out.append(tuple(lines[0][0]))
+            continue
+        if not closed and k == n - 1:
+            p, u = lines[-1]
+            out.append(tuple(p + u * np.linalg.norm(segs[-1][1] - segs[-1][0])))
+            continue
+        (p1, u1), (p2, u2) = lines[(k - 1) % m], lines[k % m]
+        den = u1[0] * u2[1] - u1[1] * u2[0]
+        if abs(den) < 1e-12:  # collinear: no corner
+            out.append(tuple(p2))
+            continue
+        t = ((p2[0] - p1[0]) * u2[1] - (p2[1] - p1[1]) * u2[0]) / den
+        out.append(tuple(p1 + t * u1))
+    return tuple((float(x), float(y)) for x, y in out)

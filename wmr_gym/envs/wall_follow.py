@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from ..params import RobotParams
 from ..sensors import SonarSpec, left_pair_specs, wall_geometry_from_pair
-from ..world import PathTracker, World, random_wall_follow_world, thesis_wall
+from ..world import PathTracker, World, offset_polyline, random_wall_follow_world, thesis_wall
 from .base import WMRBaseEnv, _finite, wrap_angle
 
 #: The thesis's wall-following cases (SPEC 7): the wall's surface on x = -1, reference line x = 0
@@ -150,12 +150,17 @@ class WMRWallFollowEnv(WMRBaseEnv):
             if len(sp) != 3:
                 raise ValueError(f"reset option start_pose must be (x, y, theta), got {sp!r}")
             start = tuple(_finite("start_pose", v) for v in sp)
-        self.tracker = PathTracker(world.follow_path, world.follow_closed)
+        # the reference line: the followed wall moved inwards by the reference distance (plus
+        # half the wall's thickness: the path runs along the wall's centre line)
+        ref_line = offset_polyline(
+            world.follow_path, world.follow_closed, self.reference_m + 0.5 * world.wall_thickness_m
+        )
+        self.tracker = PathTracker(ref_line, world.follow_closed)
         return world, start, None, {"case": case, "reference_distance_m": self.reference_m}
 
     def _random_start(self, world: World) -> tuple[float, float, float]:
         rng = self.np_random
-        tr = PathTracker(world.follow_path, world.follow_closed)
+        tr = PathTracker(world.follow_path, world.follow_closed)  # along the wall itself
         usable = np.maximum(tr.length - 6.0, 0.0)
         i = int(rng.choice(len(usable), p=usable / usable.sum()))
         t = 3.0 + rng.uniform(0.0, usable[i])
@@ -167,19 +172,22 @@ class WMRWallFollowEnv(WMRBaseEnv):
         return (float(x), float(y), float(th))
 
     def _after_reset(self) -> None:
+        self._last_errors = None
         x, y, _ = self.plant.pose
         self.tracker.locate(x, y)
-        self.s0, _ = self.tracker.update(x, y)
+        self.s0 = self.tracker.update(x, y)[0]
         self.s_prev = self.s0
 
     # ------------------------------------------------------------------------------------------
     def true_errors(self) -> tuple[float, float, float]:
-        """(progress m, distance error m, heading error rad) from the true pose (for rewards/eval)."""
+        """(progress m, distance error m, heading error rad) against the reference line.
+
+        The reference line is the followed wall moved in by the reference distance; its corners
+        are where the robot should turn. Distance error is positive away from the wall.
+        """
         x, y, th = self.plant.pose
-        s, direction = self.tracker.update(x, y)
-        half = 0.5 * self.world.wall_thickness_m
-        dist = self.world.distance_to_walls(x, y) - half
-        return s - self.s0, dist - self.reference_m, wrap_angle(th - direction)
+        s, direction, right = self.tracker.update(x, y)
+        return s - self.s0, right, wrap_angle(th - direction)
 
     def wall_estimate(self) -> tuple[float, float, bool]:
         r = self.sonars.ranges_m
