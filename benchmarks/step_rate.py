@@ -46,11 +46,17 @@ def main(argv: list[str] | None = None) -> dict:
     args = ap.parse_args(argv)
     if args.steps < 1 or args.rounds < 1:
         ap.error(f"--steps and --rounds must be >= 1, got {args.steps}, {args.rounds}")
-    ids = ["CartPole-v1", *wmr_gym.ENV_IDS]
+    # (label, env id, kwargs): the defaults, and each env with a coarser physics step (2
+    # sub-steps per control step instead of 5), the knob that trades accuracy for speed
+    configs = [("CartPole-v1", "CartPole-v1", {})]
+    for env_id in wmr_gym.ENV_IDS:
+        configs.append((env_id, env_id, {}))
+        configs.append((f"{env_id} (physics_dt=0.025)", env_id, {"physics_dt": 0.025}))
+    ids = [c[0] for c in configs]
     samples: dict[str, list[float]] = {i: [] for i in ids}
     for _ in range(args.rounds):
-        for env_id in ids:
-            samples[env_id].append(time_steps(env_id, args.steps))
+        for label, env_id, kw in configs:
+            samples[label].append(time_steps(env_id, args.steps, **kw))
     med = {i: statistics.median(v) for i, v in samples.items()}
     base = med["CartPole-v1"]
     print(
