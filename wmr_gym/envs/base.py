@@ -297,8 +297,11 @@ class WMRBaseEnv(gym.Env):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()!r}")
         clipped = bool(np.any(np.abs(a) > 1.0))
         a = np.clip(a, -1.0, 1.0)
-        self._queue.append(a)
-        applied = self._queue.popleft() if self.command_latency_steps else a
+        if self.command_latency_steps:
+            self._queue.append(a)
+            applied = self._queue.popleft()
+        else:
+            applied = a
         lim = self.torque_limit_nm
         plant = self.plant
         plant.step(applied[1] * lim, applied[0] * lim, self.n_substeps)
