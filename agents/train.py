@@ -64,6 +64,14 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--algo", default="ppo", choices=["ppo"])
     ap.add_argument("-n", "--n-timesteps", type=int, default=None, help="override n_timesteps")
     ap.add_argument("--n-envs", type=int, default=None, help="override n_envs")
+    ap.add_argument(
+        "-params",
+        "--hyperparams",
+        nargs="+",
+        default=[],
+        metavar="KEY:VALUE",
+        help="override hyperparameters, rl-zoo3 style (e.g. learning_rate:1e-4)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("-f", "--log-folder", default="logs")
     ap.add_argument("-conf", "--conf-file", default=None, help="hyperparameter yml (default ours)")
@@ -74,6 +82,26 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--save-freq", type=int, default=100_000, help="timesteps between checkpoints")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--device", default="cpu")
+    ap.add_argument(
+        "--bc-transitions",
+        type=int,
+        default=0,
+        help="warm start: imitate the env's classical controller on this many "
+        "transitions before PPO (0: off; see agents/bc.py)",
+    )
+    ap.add_argument("--bc-epochs", type=int, default=10)
+    ap.add_argument(
+        "--bc-noise",
+        type=float,
+        default=0.1,
+        help="std of the noise added to the demonstrator's executed actions",
+    )
+    ap.add_argument(
+        "--actor-warmup",
+        type=int,
+        default=50_000,
+        help="with --bc-transitions: timesteps of PPO with the actor frozen",
+    )
     return ap
 
 
@@ -101,6 +129,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         hp["n_timesteps"] = args.n_timesteps
     if args.n_envs is not None:
         hp["n_envs"] = args.n_envs
+    for item in args.hyperparams:
+        key, sep, value = item.partition(":")
+        if not sep:
+            raise SystemExit(f"--hyperparams takes KEY:VALUE, got {item!r}")
+        try:
+            hp[key] = parse_literal(value)
+        except (ValueError, SyntaxError):
+            hp[key] = value
     n_envs, n_timesteps = int(hp["n_envs"]), int(float(hp["n_timesteps"]))
     env_kwargs = parse_literal(hp.get("env_kwargs", {})) or {}
     normalize = parse_literal(hp.get("normalize", False))
@@ -160,6 +196,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             **ppo_kwargs,
         )
 
+    bc_info: dict[str, Any] = {}
+    if args.bc_transitions > 0 and not args.trained_agent:
+        from .bc import collect, make_actor_warmup, pretrain
+
+        obs_d, act_d, bc_info = collect(
+            args.env, args.bc_transitions, env_kwargs, noise=args.bc_noise
+        )
+        bc_info["mse"] = pretrain(model, venv, obs_d, act_d, epochs=args.bc_epochs, seed=args.seed)
+        bc_info["transitions"] = int(len(obs_d))
+        print(f"behaviour cloning: {bc_info}", file=sys.stderr)
+        (run / "bc.json").write_text(json.dumps(bc_info, indent=2))
+
     class SyncNorm(EvalCallback):
         """Evaluation with the training env's current normalisation statistics."""
 
@@ -193,6 +241,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             deterministic=True,
         ),
     ]
+    if bc_info:
+        callbacks.append(make_actor_warmup(args.actor_warmup))
     final = run / f"{args.env}.zip"
 
     def save() -> None:
@@ -229,6 +279,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "interrupted": interrupted,
         "n_envs": n_envs,
         "vec_env": args.vec_env,
+        "behaviour_cloning": bc_info,
     }
     (run / "train_summary.json").write_text(json.dumps(summary, indent=2))
     print(

@@ -207,3 +207,49 @@ def test_shipped_pretrained_policy_loads_and_acts(env_id):
     obs, _ = env.reset(seed=0)
     a, _ = pol.predict(obs)
     assert a.shape == (2,) and np.all(np.isfinite(a))
+
+
+def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
+    proc = _train(
+        tmp_path,
+        "--bc-transitions",
+        "600",
+        "--bc-epochs",
+        "2",
+        "--actor-warmup",
+        "256",
+        "-params",
+        "learning_rate:1e-4",
+        "n_epochs:2",
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run = tmp_path / "ppo" / "WMRPointToPose-v0_1"
+    bc = json.loads((run / "bc.json").read_text())
+    assert bc["transitions"] == 600 and bc["mse"] < 0.05
+    import yaml
+
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert cfg["learning_rate"] == 1e-4 and cfg["n_epochs"] == 2
+    summary = json.loads((run / "train_summary.json").read_text())
+    assert summary["behaviour_cloning"]["transitions"] == 600
+
+
+def test_cloned_policy_imitates_the_demonstrator():
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.bc import collect, pretrain
+    from agents.common import make_vec_env
+
+    torch.set_num_threads(1)
+    obs, act, stats = collect("WMRPointToPose-v0", 3000, {}, noise=0.1)
+    assert stats["success_rate_with_noise"] > 0.5 and obs.shape == (3000, 16)
+    venv = VecNormalize(make_vec_env("WMRPointToPose-v0", 1, 0, {}))
+    model = PPO("MlpPolicy", venv, seed=0, policy_kwargs={"log_std_init": -2.3})
+    before = float(
+        np.mean((model.predict(venv.normalize_obs(obs), deterministic=True)[0] - act) ** 2)
+    )
+    mse = pretrain(model, venv, obs, act, epochs=20)
+    assert mse < 0.2 * before
+    np.testing.assert_allclose(venv.obs_rms.mean, obs.mean(0), rtol=1e-5, atol=1e-6)

@@ -101,3 +101,11 @@ def test_batched_predict_keeps_one_state_per_env():
     obs[:, 10] = 1.5
     a, states = ctrl.predict(obs)
     assert a.shape == (3, 2) and len(states) == 3 and states[0] is not states[1]
+
+
+def test_polar_regulator_reaches_random_goals():
+    from wmr_gym.controllers import PolarPointToPose
+
+    env = gym.make("WMRPointToPose-v0")
+    recs = [run_episode(env, PolarPointToPose.from_env(env), s) for s in range(5)]
+    assert summarize(recs)["success_rate"] == 1.0

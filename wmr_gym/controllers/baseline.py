@@ -35,7 +35,7 @@ from ..dynamics import inverse_dynamics
 from ..params import THESIS_PARAMS, RobotParams
 from ..trajectories import HermitePath, Reference, ScalingResult, TrapezoidTiming, scale_reference
 
-__all__ = ["ThesisPointToPose", "KanayamaPointToPose", "ThesisWallFollow"]
+__all__ = ["ThesisPointToPose", "KanayamaPointToPose", "PolarPointToPose", "ThesisWallFollow"]
 
 
 class _Controller:
@@ -290,6 +290,60 @@ class ThesisWallFollow(_Controller):
         dv = self.accel_limit * self.control_dt
         st["v_cmd"] = min(max(v_des, st["v_cmd"] - dv), st["v_cmd"] + dv)
         vdot = self.k_vel * (st["v_cmd"] - v)
+        wdot = self.k_vel * (w_des - w)
+        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
+        return _torque_action(self.params, sol, self.torque_limit_nm)
+
+
+@dataclass
+class PolarPointToPose(_Controller):
+    """A pose regulator in polar coordinates (Aicardi et al. 1995; Siegwart & Nourbakhsh 3.6).
+
+    ``rho`` the distance to the goal, ``alpha`` its bearing from the heading, ``beta`` the goal
+    heading seen from the line of sight: ``v = k_rho rho cos(alpha)`` (driving backwards when
+    the goal is behind), ``w = k_alpha alpha + k_beta beta``, speed capped at ``v_max``; a
+    computed-torque loop (gain ``k_vel``) tracks (v, w). No plan and no memory: the action is a
+    function of the observation alone (a Markov policy, unlike the thesis's time-indexed
+    reference tracking), which is also what makes it a demonstrator for learning.
+    """
+
+    params: RobotParams = THESIS_PARAMS
+    control_dt: float = 0.05
+    k_rho: float = 0.8
+    k_alpha: float = 2.5
+    k_beta: float = -1.0
+    v_max: float = 1.5
+    w_max: float = 1.5
+    k_vel: float = 5.0
+    torque_limit_nm: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.torque_limit_nm is None:
+            self.torque_limit_nm = self.params.motor_torque_max_nm
+
+    @classmethod
+    def from_env(cls, env, **kwargs) -> PolarPointToPose:
+        u = env.unwrapped
+        return cls(params=u.base_params, control_dt=u.control_dt,
+                   torque_limit_nm=u.torque_limit_nm, **kwargs)
+
+    def _initial_state(self, obs):
+        return {}
+
+    def _act(self, obs, st):
+        gx, gy = obs[0], obs[1]  # goal in the robot frame
+        eth = math.atan2(obs[3], obs[2])  # goal heading - heading
+        v, w = obs[5], obs[6]
+        rho = math.hypot(gx, gy)
+        alpha = math.atan2(gy, gx)
+        direction = 1.0
+        if abs(alpha) > math.pi / 2:  # the goal is behind: drive backwards towards it
+            direction = -1.0
+            alpha -= math.copysign(math.pi, alpha)  # the bearing seen from the rear
+        beta = (eth - alpha + math.pi) % (2 * math.pi) - math.pi
+        v_des = direction * min(self.k_rho * rho, self.v_max) * abs(math.cos(alpha))
+        w_des = max(-self.w_max, min(self.w_max, self.k_alpha * alpha + self.k_beta * beta))
+        vdot = self.k_vel * (v_des - v)
         wdot = self.k_vel * (w_des - w)
         sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
         return _torque_action(self.params, sol, self.torque_limit_nm)
