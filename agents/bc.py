@@ -24,7 +24,12 @@ EXPERTS = {
 
 
 def collect(
-    env_id: str, n_transitions: int, env_kwargs: dict, noise: float = 0.1, seed: int = 50_000
+    env_id: str,
+    n_transitions: int,
+    env_kwargs: dict,
+    noise: float = 0.1,
+    seed: int = 50_000,
+    progress: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
     """(observations, demonstrator actions, stats) from noisy demonstrator rollouts."""
     import wmr_gym.controllers as ctl
@@ -40,7 +45,12 @@ def collect(
     try:
         from tqdm import tqdm
 
-        bar = tqdm(total=n_transitions, desc=f"demonstrations ({EXPERTS[env_id]})", file=sys.stderr)
+        bar = tqdm(
+            total=n_transitions,
+            desc=f"demonstrations ({EXPERTS[env_id]})",
+            file=sys.stderr,
+            disable=not progress,
+        )
     except ImportError:  # pragma: no cover
         bar = None
     while len(obs_buf) < n_transitions:
