@@ -205,6 +205,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
         bc_info["mse"] = pretrain(model, venv, obs_d, act_d, epochs=args.bc_epochs, seed=args.seed)
         bc_info["transitions"] = int(len(obs_d))
+        if args.freeze_normalization and normalize:
+            venv.training = False  # obs statistics fixed; rewards scaled by the initial ones
         print(f"behaviour cloning: {bc_info}", file=sys.stderr)
         (run / "bc.json").write_text(json.dumps(bc_info, indent=2))
 
