@@ -102,6 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=50_000,
         help="with --bc-transitions: timesteps of PPO with the actor frozen",
     )
+    ap.add_argument(
+        "--freeze-normalization",
+        action="store_true",
+        help="with --bc-transitions: keep the VecNormalize statistics set from the "
+        "demonstrations fixed during PPO (the cloned policy's inputs stay put)",
+    )
     return ap
 
 
