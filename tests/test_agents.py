@@ -218,6 +218,7 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
         "2",
         "--actor-warmup",
         "256",
+        "--freeze-normalization",
         "-params",
         "learning_rate:1e-4",
         "n_epochs:2",
@@ -232,6 +233,14 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
     assert cfg["learning_rate"] == 1e-4 and cfg["n_epochs"] == 2
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["behaviour_cloning"]["transitions"] == 600
+    import pickle
+
+    with open(run / "WMRPointToPose-v0" / "vecnormalize.pkl", "rb") as f:
+        assert pickle.load(f).training is False  # statistics kept as the demonstrations set them
+    import pickle
+
+    with open(run / "WMRPointToPose-v0" / "vecnormalize.pkl", "rb") as f:
+        assert pickle.load(f).training is False  # statistics kept as the demonstrations set them
 
 
 def test_cloned_policy_imitates_the_demonstrator():
