@@ -247,6 +247,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             eval_freq=per_env,
             n_eval_episodes=args.eval_episodes,
             deterministic=True,
+            callback_on_new_best=SaveBestNorm(),
         ),
     ]
     if bc_info:
