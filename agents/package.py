@@ -33,9 +33,9 @@ def render_readme(directory: Path) -> str:
         "`agents.policy.load_policy('agents/pretrained/<env>.zip')` (the VecNormalize statistics",
         "beside it are loaded too), or compare it with `python -m benchmarks.compare`.",
         "",
-        "| env | success rate (95% CI) | episodes (seeds) | timesteps | wall time | timesteps/s | "
-        "seed | machine |",
-        "|---|---|---|---|---|---|---|---|",
+        "| env | success rate (95% CI) | episodes (seeds) | model at timestep | run: timesteps, "
+        "wall time, timesteps/s | seed | machine |",
+        "|---|---|---|---|---|---|---|",
     ]
     cmds = []
     for f in sorted(directory.glob("*.json")):
@@ -45,11 +45,20 @@ def render_readme(directory: Path) -> str:
             f"| {rec['env']} | {100 * ev['success_rate']:.0f}% "
             f"(+/- {100 * (ev['success_rate_ci95'] or 0):.0f}) | {ev['episodes']} "
             f"({rec['eval_seed']}..{rec['eval_seed'] + ev['episodes'] - 1}) | "
-            f"{rec['num_timesteps']:,} | {rec['wall_time_s'] / 60:.1f} min | "
-            f"{rec['timesteps_per_s']:.0f} | {rec['seed']} | {rec['machine']} |"
+            f"{rec.get('model_timesteps', rec['num_timesteps']):,} | {rec['num_timesteps']:,}, "
+            f"{rec['wall_time_s'] / 60:.1f} min, {rec['timesteps_per_s']:.0f} | {rec['seed']} | "
+            f"{rec['machine']} |"
         )
-        cmds.append(f"* {rec['env']} ({rec['which']} model of the run): `{rec['command']}`")
+        how = (
+            "behaviour cloning of the env's classical controller (agents/bc.py), then PPO"
+            if "--bc-transitions" in rec["command"]
+            else "PPO from scratch"
+        )
+        cmds.append(f"* {rec['env']} ({rec['which']} model of the run; {how}): `{rec['command']}`")
     lines += ["", "Training commands, exactly as run:", "", *cmds, ""]
+    notes = directory / "NOTES.md"
+    if notes.is_file():  # hand-written context that the records cannot carry
+        lines += [notes.read_text()]
     return "\n".join(lines)
 
 
@@ -72,6 +81,12 @@ def main(argv: list[str] | None = None) -> dict:
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, dest / f"{env_id}.zip")
     shutil.copyfile(stats, dest / f"{env_id}.vecnormalize.pkl")
+    model_steps = summary["num_timesteps"]
+    if args.which == "best":  # the evaluation callback's pick: its best mean reward
+        import numpy as np
+
+        d = np.load(run / "eval" / "evaluations.npz")
+        model_steps = int(d["timesteps"][int(np.argmax(d["results"].mean(axis=1)))])
     ev = evaluate_main(
         [
             str(dest / f"{env_id}.zip"),
@@ -92,6 +107,7 @@ def main(argv: list[str] | None = None) -> dict:
         ),
         "seed": summary["seed"],
         "num_timesteps": summary["num_timesteps"],
+        "model_timesteps": model_steps,
         "wall_time_s": summary["wall_time_s"],
         "timesteps_per_s": summary["timesteps_per_s"],
         "n_envs": summary["n_envs"],
