@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import signal
 import sys
 import time
 from pathlib import Path
@@ -260,6 +261,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             (run / args.env).mkdir(exist_ok=True)
             venv.save(str(run / args.env / "vecnormalize.pkl"))
 
+    # Ctrl-C: a KeyboardInterrupt raised inside pymunk's C callbacks would be swallowed there,
+    # so the handler only raises a flag, and a callback stops training at the next step
+    stop = {"requested": False}
+
+    def on_sigint(signum, frame):
+        stop["requested"] = True
+
+    class StopOnSignal(BaseCallback):
+        def _on_step(self) -> bool:
+            return not stop["requested"]
+
+    callbacks.append(StopOnSignal())
+    previous_handler = signal.signal(signal.SIGINT, on_sigint)
     t0, start_steps = time.perf_counter(), model.num_timesteps
     interrupted = False
     try:
@@ -272,8 +286,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
     except KeyboardInterrupt:
         interrupted = True
-        print("interrupted: saving the model and normalisation statistics", file=sys.stderr)
     finally:
+        signal.signal(signal.SIGINT, previous_handler)
+        interrupted = interrupted or stop["requested"]
+        if interrupted:
+            print("interrupted: saving the model and normalisation statistics", file=sys.stderr)
         save()
     wall = time.perf_counter() - t0
     done = model.num_timesteps - start_steps

@@ -72,7 +72,9 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
         heading_tolerance_deg=0.01,
         max_episode_steps=100_000,
     )
-    ctrl = ThesisPointToPose(params=params, scaling=method, duration_s=17.0, accel_time_s=0.5)
+    ctrl = ThesisPointToPose(
+        params=params, scaling=method, duration_s=17.0, accel_time_s=0.5, tangent_scale=1.0
+    )  # the same path as the scaling table's
     obs, info = env.reset(seed=0, options={"case": case})
     state, true, est, tau, sat = None, [info["pose"]], [info["pose_estimate"]], [], 0
     steps = 0

@@ -35,7 +35,9 @@ def _run_p2p(ctrl, case, extra_s=3.0, **env_kwargs):
 @pytest.mark.parametrize("case,load", [("thesis", 0.0), ("thesis_load", 20.0)])
 @pytest.mark.parametrize("scaling", ["thesis", "uniform"])
 def test_baseline_reaches_thesis_accuracy_without_noise(case, load, scaling):
-    ctrl = ThesisPointToPose(params=P.replace(load_mass_kg=load), scaling=scaling, duration_s=17.0)
+    ctrl = ThesisPointToPose(
+        params=P.replace(load_mass_kg=load), scaling=scaling, duration_s=17.0, tangent_scale=1.0
+    )
     actions, infos, _ = _run_p2p(ctrl, case, sensor_noise=0.0)
     x, y, th = infos[-1]["pose"]
     assert math.hypot(x - 1.5, y - 7.0) < 0.02  # thesis: (0.015, 0.005) and (-0.020, 0.011)

@@ -50,13 +50,17 @@ class EpisodeRecord:
 
 
 def time_optimal_bound(params, start, goal) -> float:
-    """Time-optimal travel time (s) along the Hermite path from ``start`` to ``goal``, rest to
-    rest, within the torque limit and the tyres' grip (the plant skids beyond it)."""
+    """Time-optimal travel time (s) along the (smoothest) Hermite path from ``start`` to
+    ``goal`` that the baselines plan, rest to rest, within the torque limit and the tyres' grip
+    (the plant skids beyond it); nan where the grid cannot resolve the path."""
     from .trajectories import HermitePath, Reference, TrapezoidTiming, time_optimal_scaling
 
-    path = HermitePath(tuple(start), tuple(goal))
+    path = HermitePath.smoothest(tuple(start), tuple(goal))
     ref = Reference(path, TrapezoidTiming(path.length, 10.0, 0.5))
-    return time_optimal_scaling(params, ref, n_grid=300, grip=True).travel_time_s
+    try:
+        return time_optimal_scaling(params, ref, n_grid=300, grip=True).travel_time_s
+    except ValueError:  # a path the phase-plane grid cannot resolve: no bound for it
+        return math.nan
 
 
 def run_episode(

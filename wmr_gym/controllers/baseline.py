@@ -96,6 +96,7 @@ class ThesisPointToPose(_Controller):
     torque_fraction: float = 1.0
     torque_limit_nm: float | None = None
     offset_m: float | None = None
+    tangent_scale: float | None = None  # Hermite tangent length / chord; None: smoothest path
     last_plan: ScalingResult | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -125,7 +126,10 @@ class ThesisPointToPose(_Controller):
 
     # -- planning ----------------------------------------------------------------------------
     def plan(self, start, goal) -> ScalingResult:
-        path = HermitePath(tuple(start), tuple(goal))
+        if self.tangent_scale is None:
+            path = HermitePath.smoothest(tuple(start), tuple(goal))
+        else:
+            path = HermitePath(tuple(start), tuple(goal), tangent_scale=self.tangent_scale)
         ta = self.accel_time_s
         dur = self.duration_s or (path.length / self.nominal_speed_m_per_s + ta)
         ref = Reference(path, TrapezoidTiming(path.length, max(dur, 2 * ta), ta))
@@ -138,7 +142,13 @@ class ThesisPointToPose(_Controller):
             )
         # the time-optimal plan also respects the tyres' lateral grip, or the plant skids
         extra = {"grip": True} if self.scaling == "time_optimal" else {}
-        res = scale_reference(p, ref, self.scaling, **extra)
+        try:
+            res = scale_reference(p, ref, self.scaling, **extra)
+        except ValueError:
+            # a path whose phase plane the grid cannot resolve (it would stop on it): fall back
+            # to the feasible uniform scaling, and say so on the plan
+            res = scale_reference(p, ref, "uniform")
+            res.method = f"{self.scaling}->uniform"
         self.last_plan = res
         return res
 
@@ -324,8 +334,12 @@ class PolarPointToPose(_Controller):
     @classmethod
     def from_env(cls, env, **kwargs) -> PolarPointToPose:
         u = env.unwrapped
-        return cls(params=u.base_params, control_dt=u.control_dt,
-                   torque_limit_nm=u.torque_limit_nm, **kwargs)
+        return cls(
+            params=u.base_params,
+            control_dt=u.control_dt,
+            torque_limit_nm=u.torque_limit_nm,
+            **kwargs,
+        )
 
     def _initial_state(self, obs):
         return {}

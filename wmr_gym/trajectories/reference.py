@@ -65,6 +65,7 @@ class HermitePath:
         # r(u) = c0 + c1 u + c2 u^2 + c3 u^3
         self._c = np.stack([p0, m0, -3 * p0 - 2 * m0 + 3 * p1 - m1, 2 * p0 + m0 - 2 * p1 + m1])
         self.start, self.goal = tuple(map(float, start)), tuple(map(float, goal))
+        self.tangent_scale = float(tangent_scale)
         u = np.linspace(0.0, 1.0, n_table)
         d1 = self._deriv(u, 1)
         speed = np.hypot(d1[:, 0], d1[:, 1])
@@ -78,6 +79,32 @@ class HermitePath:
         th = np.unwrap(raw)
         th = th - (th[0] - start[2])  # keep the start heading's own branch
         self._theta = th
+
+    @classmethod
+    def smoothest(
+        cls,
+        start: tuple[float, float, float],
+        goal: tuple[float, float, float],
+        scales: tuple[float, ...] = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0),
+    ) -> HermitePath:
+        """The Hermite path, over tangent scales, with the smallest peak curvature.
+
+        With the goal behind the start, a fixed tangent scale can bend the cubic into a loop of
+        a few cm radius (a near-cusp, where the robot must nearly stop and pivot); trying a few
+        tangent lengths avoids that. The thesis's case keeps scale 1 (it is smoothest there too).
+        """
+        best, best_k = None, math.inf
+        for k in scales:
+            try:
+                p = cls(start, goal, tangent_scale=k)
+            except ValueError:
+                continue
+            peak = float(np.max(np.abs(p.evaluate(np.linspace(0, p.length, 400))["kappa"])))
+            if peak < best_k:
+                best, best_k = p, peak
+        if best is None:
+            raise ValueError(f"no Hermite path from {start!r} to {goal!r} without a cusp")
+        return best
 
     def _deriv(self, u: NDArray[np.float64], order: int) -> NDArray[np.float64]:
         c = self._c

@@ -251,16 +251,38 @@ def time_optimal_scaling(
         X[k] = min(max(xk, 0.0), mvc[k] ** 2)
     # 3. forward pass from rest: the largest u admissible at both ends that stays controllable
     x = np.zeros(n_grid)
+    n_cand = 24
+    k_end = np.empty(n_cand, dtype=int)
     for k in range(n_grid - 1):
-        al, be = bounds(k, math.sqrt(x[k]))
-        u = min(float(be), (X[k + 1] - x[k]) / (2 * ds))
-        for _ in range(iterations):
-            be_end = float(bounds(k + 1, math.sqrt(max(x[k] + 2 * u * ds, 0.0)))[1])
-            u = min(u, be_end)
-        if u < float(al) - 1e-9:
+        al, be = (float(b) for b in bounds(k, math.sqrt(x[k])))
+        u_hi = min(be, (X[k + 1] - x[k]) / (2 * ds))
+        u_lo = max(al, -x[k] / (2 * ds))  # never below rest
+        k_end.fill(k + 1)
+        u = None
+        # the largest u in [u_lo, u_hi] also admissible at the interval's end (u <= beta_end),
+        # by two batched grid searches (a fixed-point iteration can overshoot to a stop here)
+        for _ in range(2):
+            cand = np.linspace(u_hi, u_lo, n_cand) if u_hi > u_lo else np.array([u_hi] * n_cand)
+            ends = np.sqrt(np.maximum(x[k] + 2 * cand * ds, 0.0))
+            ok = cand <= bounds(k_end, ends)[1] + 1e-9
+            if not ok.any():
+                break
+            j = int(np.argmax(ok))
+            u = float(cand[j])
+            if j == 0:
+                break
+            u_hi, u_lo = float(cand[j - 1]), float(cand[j])
+        if u is None:
             n_bad += 1
+            u = u_lo
         x[k + 1] = max(x[k] + 2 * u * ds, 0.0)
     sd = np.sqrt(x)
+    stuck = (sd[1:-2] < 1e-9) & (sd[2:-1] < 1e-9)
+    if stuck.any():
+        raise ValueError(
+            "time_optimal_scaling: the profile comes to rest inside the path (at s = "
+            f"{s[1 + int(np.argmax(stuck))]:.3f} m of {path.length:.3f} m); refine n_grid"
+        )
     timing = PhaseTiming(s, sd)
     new = Reference(path, timing)
     eta = ref.duration / timing.duration
