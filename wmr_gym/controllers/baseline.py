@@ -146,9 +146,16 @@ class ThesisPointToPose(_Controller):
             res = scale_reference(p, ref, self.scaling, **extra)
         except ValueError:
             # a path whose phase plane the grid cannot resolve (it would stop on it): fall back
-            # to the feasible uniform scaling, and say so on the plan
-            res = scale_reference(p, ref, "uniform")
-            res.method = f"{self.scaling}->uniform"
+            # to the feasible uniform scaling, then to the thesis rule, and say so on the plan
+            for fallback in ("uniform", "thesis"):
+                try:
+                    res = scale_reference(p, ref, fallback)
+                    break
+                except ValueError:
+                    continue
+            else:
+                raise
+            res.method = f"{self.scaling}->{fallback}"
         self.last_plan = res
         return res
 

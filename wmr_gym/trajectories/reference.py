@@ -99,7 +99,10 @@ class HermitePath:
                 p = cls(start, goal, tangent_scale=k)
             except ValueError:
                 continue
-            peak = float(np.max(np.abs(p.evaluate(np.linspace(0, p.length, 400))["kappa"])))
+            g = p.evaluate(np.linspace(0, p.length, 400))
+            if not all(np.all(np.isfinite(v)) for v in g.values()):
+                continue
+            peak = float(np.max(np.abs(g["kappa"])))
             if peak < best_k:
                 best, best_k = p, peak
         if best is None:
