@@ -39,7 +39,26 @@ __all__ = ["ThesisPointToPose", "KanayamaPointToPose", "PolarPointToPose", "Thes
 
 
 class _Controller:
-    """``predict`` for one observation or a batch (then ``state`` is a list, one per env)."""
+    """``predict`` for one observation or a batch (then ``state`` is a list, one per env).
+
+    Subclasses are dataclasses with ``params``, ``control_dt`` and ``torque_limit_nm`` fields.
+    """
+
+    params: RobotParams
+    torque_limit_nm: float | None
+
+    def __post_init__(self) -> None:
+        if self.torque_limit_nm is None:
+            self.torque_limit_nm = self.params.motor_torque_max_nm
+
+    @classmethod
+    def from_env(cls, env, **kwargs):
+        """Built with the env's robot model, control period and action scale."""
+        u = env.unwrapped
+        kwargs.setdefault("params", u.base_params)
+        kwargs.setdefault("control_dt", u.control_dt)
+        kwargs.setdefault("torque_limit_nm", u.torque_limit_nm)
+        return cls(**kwargs)
 
     def _initial_state(self, obs: np.ndarray) -> dict[str, Any]:
         raise NotImplementedError
@@ -106,23 +125,12 @@ class ThesisPointToPose(_Controller):
             )
         if not 0 < self.torque_fraction <= 1:
             raise ValueError(f"torque_fraction must be in (0, 1], got {self.torque_fraction!r}")
-        if self.torque_limit_nm is None:
-            self.torque_limit_nm = self.params.motor_torque_max_nm
+        super().__post_init__()
         self.b = self.params.half_length_m if self.offset_m is None else self.offset_m
         if self.b <= 0:
             raise ValueError(
                 f"offset_m must be > 0 (the decoupling matrix needs it), got {self.b!r}"
             )
-
-    @classmethod
-    def from_env(cls, env, **kwargs) -> ThesisPointToPose:
-        u = env.unwrapped
-        return cls(
-            params=u.base_params,
-            control_dt=u.control_dt,
-            torque_limit_nm=u.torque_limit_nm,
-            **kwargs,
-        )
 
     # -- planning ----------------------------------------------------------------------------
     def plan(self, start, goal) -> ScalingResult:
@@ -263,21 +271,13 @@ class ThesisWallFollow(_Controller):
     search_speed_m_per_s: float = 0.4
     torque_limit_nm: float | None = None
 
-    def __post_init__(self) -> None:
-        if self.torque_limit_nm is None:
-            self.torque_limit_nm = self.params.motor_torque_max_nm
-
     @classmethod
     def from_env(cls, env, **kwargs) -> ThesisWallFollow:
-        u = env.unwrapped
-        speed = getattr(u, "target_speed", cls.target_speed_m_per_s)
-        return cls(
-            params=u.base_params,
-            control_dt=u.control_dt,
-            torque_limit_nm=u.torque_limit_nm,
-            target_speed_m_per_s=speed,
-            **kwargs,
+        """As for every controller, plus the env's target speed."""
+        kwargs.setdefault(
+            "target_speed_m_per_s", getattr(env.unwrapped, "target_speed", cls.target_speed_m_per_s)
         )
+        return super().from_env(env, **kwargs)
 
     def _initial_state(self, obs):
         return {"v_cmd": 0.0, "seen": False, "turning": False}
@@ -333,20 +333,6 @@ class PolarPointToPose(_Controller):
     w_max: float = 1.5
     k_vel: float = 5.0
     torque_limit_nm: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.torque_limit_nm is None:
-            self.torque_limit_nm = self.params.motor_torque_max_nm
-
-    @classmethod
-    def from_env(cls, env, **kwargs) -> PolarPointToPose:
-        u = env.unwrapped
-        return cls(
-            params=u.base_params,
-            control_dt=u.control_dt,
-            torque_limit_nm=u.torque_limit_nm,
-            **kwargs,
-        )
 
     def _initial_state(self, obs):
         return {}
