@@ -213,3 +213,16 @@ def test_reference_distance_reset_option():
     env = WMRWallFollowEnv()
     obs, info = env.reset(seed=0, options={"reference_distance_m": 2.0})
     assert obs[10] == pytest.approx(2.0) and info["reference_distance_m"] == 2.0
+
+
+def test_sonar_parameters_are_options():
+    env = gym.make(
+        "WMRWallFollow-v0", sonar={"n_rays": 9, "update_period_s": 0.05, "max_range_m": 6.0}
+    )
+    env.reset(seed=0)
+    specs = env.unwrapped.sonars.specs
+    assert all(s.n_rays == 9 and s.update_period_s == 0.05 and s.max_range_m == 6.0 for s in specs)
+    with pytest.raises(ValueError, match="colour"):
+        gym.make("WMRWallFollow-v0", sonar={"colour": 1})
+    with pytest.raises(ValueError, match="dropout_prob"):
+        gym.make("WMRWallFollow-v0", sonar={"dropout_prob": 2.0})

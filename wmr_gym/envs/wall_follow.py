@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -87,7 +88,9 @@ class WMRWallFollowEnv(WMRBaseEnv):
 
     ## Arguments
     ``reference_distance_m`` (1.5), ``target_speed_m_per_s`` (1.0), ``goal_progress_m`` (12.0),
-    ``sonar_spacing_m`` (1.2), plus the options of :mod:`wmr_gym.envs.base` (load, torque limit,
+    ``sonar_spacing_m`` (1.2), ``sonar`` (a dict of :class:`wmr_gym.sensors.SonarSpec` fields
+    for all three sonars, e.g. ``{"noise_std_m": 0.02, "update_period_s": 0.05, "n_rays": 9}``;
+    ``sensor_noise`` then scales its noise rates), plus the options of :mod:`wmr_gym.envs.base` (load, torque limit,
     wheel-radius mismatch, sensor noise, encoder resolution, latency, domain randomisation,
     rates).
 
@@ -105,9 +108,25 @@ class WMRWallFollowEnv(WMRBaseEnv):
         target_speed_m_per_s: float = 1.0,
         goal_progress_m: float = 12.0,
         sonar_spacing_m: float = 1.2,
+        sonar: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
         super().__init__(render_mode, **kwargs)
+        # every sonar parameter (noise, dropouts, random readings, rays, ranges, incidence,
+        # update period) can be set for all three sonars; checked here, once
+        self.sonar_overrides = dict(sonar or {})
+        allowed = {f.name for f in dataclasses.fields(SonarSpec)} - {
+            "x_m",
+            "y_m",
+            "direction_rad",
+            "name",
+        }
+        unknown = set(self.sonar_overrides) - allowed
+        if unknown:
+            raise ValueError(
+                f"option sonar has unknown key(s) {sorted(unknown)}; known: {sorted(allowed)}"
+            )
+        SonarSpec(0.0, 0.0, 0.0, **self.sonar_overrides)  # validates the values
         self.default_reference_m = _finite("reference_distance_m", reference_distance_m, 0.9, 5.0)
         self.target_speed = _finite("target_speed_m_per_s", target_speed_m_per_s, 0.05, 10.0)
         self.goal_progress_m = _finite("goal_progress_m", goal_progress_m, 0.1, 1e4)
@@ -119,8 +138,8 @@ class WMRWallFollowEnv(WMRBaseEnv):
         self._obs_low, self._obs_high = low, high
 
     def _sonar_specs(self, params: RobotParams) -> tuple[SonarSpec, ...]:
-        front, rear = left_pair_specs(params, self.sonar_spacing_m)
-        ahead = SonarSpec(params.half_length_m, 0.0, 0.0, name="front")
+        front, rear = left_pair_specs(params, self.sonar_spacing_m, **self.sonar_overrides)
+        ahead = SonarSpec(params.half_length_m, 0.0, 0.0, name="front", **self.sonar_overrides)
         return (front, rear, ahead)
 
     # ------------------------------------------------------------------------------------------
