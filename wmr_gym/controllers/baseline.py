@@ -116,6 +116,9 @@ class ThesisPointToPose(_Controller):
     torque_limit_nm: float | None = None
     offset_m: float | None = None
     tangent_scale: float | None = None  # Hermite tangent length / chord; None: smoothest path
+    kappa_max: float = 1.5  # 1/m: sharper plans start by turning on the spot to face the goal
+    spin_rate_rad_per_s: float = 1.0
+    spin_accel_time_s: float = 0.5
     last_plan: ScalingResult | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -133,11 +136,45 @@ class ThesisPointToPose(_Controller):
             )
 
     # -- planning ----------------------------------------------------------------------------
-    def plan(self, start, goal) -> ScalingResult:
+    def _path(self, start, goal) -> HermitePath:
         if self.tangent_scale is None:
-            path = HermitePath.smoothest(tuple(start), tuple(goal))
-        else:
-            path = HermitePath(tuple(start), tuple(goal), tangent_scale=self.tangent_scale)
+            return HermitePath.smoothest(tuple(start), tuple(goal))
+        return HermitePath(tuple(start), tuple(goal), tangent_scale=self.tangent_scale)
+
+    @staticmethod
+    def _peak_curvature(path: HermitePath) -> float:
+        return float(np.max(np.abs(path.evaluate(np.linspace(0, path.length, 400))["kappa"])))
+
+    def _spin(self, dth: float) -> TrapezoidTiming:
+        ta = self.spin_accel_time_s
+        dur = max(abs(dth) / self.spin_rate_rad_per_s + ta, 2 * ta)
+        return TrapezoidTiming(max(abs(dth), 1e-9), dur, ta)
+
+    def plan_spins(self, start, goal):
+        """Turns on the spot around the path: ``(path start heading, path goal heading,
+        first spin or None, last spin or None)``.
+
+        A forward Hermite path to a goal behind the robot, or with an opposed heading, bends
+        into a loop of a few cm radius that the thesis's scaling then crawls through. If the
+        direct path's peak curvature exceeds ``kappa_max``, the robot first turns on the spot
+        to face the goal (trapezoidal yaw profile); if the path from there is still sharper
+        than ``kappa_max``, it drives straight to the goal and turns there to the goal heading
+        (rotate, drive, rotate: always feasible for a differential drive).
+        """
+        x0, y0, th0 = start
+        direct = self._peak_curvature(self._path(start, goal))
+        if direct <= self.kappa_max:
+            return th0, goal[2], None, None
+        bearing = math.atan2(goal[1] - y0, goal[0] - x0)
+        d1 = (bearing - th0 + math.pi) % (2 * math.pi) - math.pi
+        turned = self._peak_curvature(self._path((x0, y0, th0 + d1), goal))
+        if turned <= self.kappa_max:
+            return th0 + d1, goal[2], self._spin(d1), None
+        d2 = (goal[2] - (th0 + d1) + math.pi) % (2 * math.pi) - math.pi
+        return th0 + d1, th0 + d1, self._spin(d1), self._spin(d2)
+
+    def plan(self, start, goal) -> ScalingResult:
+        path = self._path(start, goal)
         ta = self.accel_time_s
         dur = self.duration_s or (path.length / self.nominal_speed_m_per_s + ta)
         ref = Reference(path, TrapezoidTiming(path.length, max(dur, 2 * ta), ta))
@@ -168,23 +205,52 @@ class ThesisPointToPose(_Controller):
         return res
 
     def _initial_state(self, obs):
-        start = (obs[7], obs[8], math.atan2(obs[10], obs[9]))
-        goal = (obs[11], obs[12], obs[13])
-        return {"k": 0, "plan": self.plan(start, goal)}
+        start = (float(obs[7]), float(obs[8]), math.atan2(obs[10], obs[9]))
+        goal = (float(obs[11]), float(obs[12]), float(obs[13]))
+        h0, h1, spin, spin2 = self.plan_spins(start, goal)
+        st = {"k": 0, "start": start, "spin": spin, "spin2": spin2}
+        st["spin_sign"] = math.copysign(1.0, h0 - start[2])
+        st["spin2_sign"] = math.copysign(1.0, (goal[2] - h1 + math.pi) % (2 * math.pi) - math.pi)
+        st["plan"] = self.plan((start[0], start[1], h0), (goal[0], goal[1], h1))
+        st["t_path"] = spin.duration if spin is not None else 0.0
+        st["t_spin2"] = st["t_path"] + st["plan"].reference.duration
+        return st
 
     # -- tracking ----------------------------------------------------------------------------
-    def _reference_at(self, ref: Reference, t: float):
+    def _reference_at(self, st, t: float):
+        """(reference x, y, theta, v, w, v', w'; phase) at time t of the episode's plan."""
+        spin = st.get("spin")
+        if spin is not None and t < spin.duration:  # turning on the spot
+            a, ad, add = (float(q) for q in spin.sample(t))
+            sg = st["spin_sign"]
+            x0, y0, th0 = st["start"]
+            return (x0, y0, th0 + sg * a, 0.0, sg * ad, 0.0, sg * add), "spin"
+        ref: Reference = st["plan"].reference
+        spin2 = st.get("spin2")
+        if spin2 is not None and t >= st["t_spin2"]:  # at the goal: turn to its heading
+            r = ref.sample(ref.duration)
+            a, ad, add = (float(q) for q in spin2.sample(t - st["t_spin2"]))
+            sg = st["spin2_sign"]
+            return (
+                float(r["x"]),
+                float(r["y"]),
+                float(r["theta"]) + sg * a,
+                0.0,
+                sg * ad,
+                0.0,
+                sg * add,
+            ), ("spin" if t < st["t_spin2"] + spin2.duration else "hold")
+        t = t - st.get("t_path", 0.0)
         if t >= ref.duration:
             r = ref.sample(ref.duration)
-            return (float(r["x"]), float(r["y"]), float(r["theta"]), 0.0, 0.0, 0.0, 0.0)
+            return (float(r["x"]), float(r["y"]), float(r["theta"]), 0.0, 0.0, 0.0, 0.0), "hold"
         r = ref.sample(t)
-        return tuple(float(r[k]) for k in ("x", "y", "theta", "v", "w", "vdot", "wdot"))
+        return tuple(float(r[k]) for k in ("x", "y", "theta", "v", "w", "vdot", "wdot")), "path"
 
     def _act(self, obs, st):
-        ref: Reference = st["plan"].reference
         t = (st["k"] + 0.5) * self.control_dt  # torque held over the coming interval
         st["k"] += 1
-        xr, yr, thr, vr, wr, vdr, wdr = self._reference_at(ref, t)
+        (xr, yr, thr, vr, wr, vdr, wdr), _ = self._reference_at(st, t)
         x, y, th = obs[7], obs[8], math.atan2(obs[10], obs[9])
         v, w = obs[5], obs[6]
         return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
@@ -229,13 +295,12 @@ class KanayamaPointToPose(ThesisPointToPose):
     k_vel: float = 8.0
 
     def _act(self, obs, st):
-        ref: Reference = st["plan"].reference
         t = (st["k"] + 0.5) * self.control_dt
         st["k"] += 1
-        xr, yr, thr, vr, wr, vdr, wdr = self._reference_at(ref, t)
+        (xr, yr, thr, vr, wr, vdr, wdr), phase = self._reference_at(st, t)
         x, y, th = obs[7], obs[8], math.atan2(obs[10], obs[9])
         v, w = obs[5], obs[6]
-        if t >= ref.duration:
+        if phase != "path":  # turning on the spot or holding the goal: P regulation
             return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
         c, s = math.cos(th), math.sin(th)
         ex = c * (xr - x) + s * (yr - y)
