@@ -105,7 +105,6 @@ class PymunkPlant:
         self.radius_right_m = params.wheel_radius_m if radius_right_m is None else radius_right_m
         self.radius_left_m = params.wheel_radius_m if radius_left_m is None else radius_left_m
         self.weights = weights
-        self._tau = (0.0, 0.0)
         self.reset()
 
     # ------------------------------------------------------------------------------------------
@@ -172,7 +171,7 @@ class PymunkPlant:
         c, s = math.cos(mid), math.sin(mid)
         vx, vy = body.velocity
         v = vx * c + vy * s
-        tau1, tau2 = self._tau
+        tau1, tau2 = self.applied_torque_nm
         vdot, wdot, sol = forward_dynamics(
             p, v, w, tau1, tau2, self.weights, self.radius_right_m, self.radius_left_m
         )
@@ -219,7 +218,6 @@ class PymunkPlant:
     def step(self, tau_right_nm: float, tau_left_nm: float, n_substeps: int = 1) -> None:
         """Advance ``n_substeps`` physics steps with the motor torques held (zero-order hold)."""
         t1, t2, s1, s2 = self.saturate(tau_right_nm, tau_left_nm)
-        self._tau = (t1, t2)
         self.applied_torque_nm = (t1, t2)
         self.saturated = (s1, s2)
         self.in_contact = False

@@ -87,10 +87,12 @@ class _Controller:
     def __call__(self, observation):
         return self.predict(observation)[0]
 
-
-def _torque_action(params: RobotParams, sol, torque_limit_nm: float) -> np.ndarray:
-    a = np.array([sol.tau_left, sol.tau_right], dtype=np.float64) / torque_limit_nm
-    return np.clip(a, -1.0, 1.0)
+    def _command(self, v, w, vdot, wdot) -> np.ndarray:
+        """Computed torque: the inverse dynamics of (v', w') at (v, w), as an action in [-1, 1]."""
+        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
+        limit = float(self.torque_limit_nm)  # type: ignore[arg-type]  # set in __post_init__
+        a = np.array([sol.tau_left, sol.tau_right], dtype=np.float64) / limit
+        return np.clip(a, -1.0, 1.0)
 
 
 @dataclass
@@ -275,8 +277,7 @@ class ThesisPointToPose(_Controller):
         ay -= w * (v * c - b * w * s)
         vdot = c * ax + s * ay
         wdot = (-s * ax + c * ay) / b
-        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
-        return _torque_action(self.params, sol, self.torque_limit_nm)
+        return self._command(v, w, vdot, wdot)
 
 
 @dataclass
@@ -310,8 +311,7 @@ class KanayamaPointToPose(ThesisPointToPose):
         wc = wr + vr * (self.k_y * ey + self.k_th * math.sin(eth))
         vdot = vdr + self.k_vel * (vc - v)
         wdot = wdr + self.k_vel * (wc - w)
-        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
-        return _torque_action(self.params, sol, self.torque_limit_nm)
+        return self._command(v, w, vdot, wdot)
 
 
 @dataclass
@@ -373,8 +373,7 @@ class ThesisWallFollow(_Controller):
         st["v_cmd"] = min(max(v_des, st["v_cmd"] - dv), st["v_cmd"] + dv)
         vdot = self.k_vel * (st["v_cmd"] - v)
         wdot = self.k_vel * (w_des - w)
-        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
-        return _torque_action(self.params, sol, self.torque_limit_nm)
+        return self._command(v, w, vdot, wdot)
 
 
 @dataclass
@@ -417,5 +416,4 @@ class PolarPointToPose(_Controller):
         w_des = max(-self.w_max, min(self.w_max, self.k_alpha * alpha + self.k_beta * beta))
         vdot = self.k_vel * (v_des - v)
         wdot = self.k_vel * (w_des - w)
-        sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
-        return _torque_action(self.params, sol, self.torque_limit_nm)
+        return self._command(v, w, vdot, wdot)

@@ -126,10 +126,6 @@ class WMRBaseEnv(gym.Env):
         self.randomization = self._check_randomization(domain_randomization)
         pdt = _finite("physics_dt", physics_dt, 1e-5, 1.0)
         cdt = _finite("control_dt", control_dt, 1e-5, 10.0)
-        if pdt <= 0 or cdt <= 0:
-            raise ValueError(
-                f"physics_dt and control_dt must be > 0, got {physics_dt!r}, {control_dt!r}"
-            )
         n = round(cdt / pdt)
         if n < 1 or abs(n * pdt - cdt) > 1e-9 * max(1.0, cdt):
             raise ValueError(

@@ -31,7 +31,15 @@ __all__ = [
     "PhaseTiming",
     "Reference",
     "reference_torques",
+    "path_rates",
 ]
+
+
+def path_rates(kappa: Any, dkappa_ds: Any, sd: Any, sdd: Any):
+    """Body rates of motion along a path: ``(v, w, v', w')`` from the curvature, its arc-length
+    derivative and the path speed and acceleration: ``v = s'``, ``w = kappa s'``,
+    ``v' = s''``, ``w' = kappa' s'^2 + kappa s''``."""
+    return sd, kappa * sd, sdd, dkappa_ds * sd * sd + kappa * sdd
 
 
 class HermitePath:
@@ -284,16 +292,17 @@ class Reference:
         """Pose (x, y, theta), v, w, v', w' (SI units) at times ``t`` (s)."""
         s, sd, sdd = self.timing.sample(t)
         g = self.path.evaluate(s)
+        v, w, vdot, wdot = path_rates(g["kappa"], g["dkappa_ds"], sd, sdd)
         return {
             "t": np.asarray(t, dtype=float),
             "s": s,
             "x": g["x"],
             "y": g["y"],
             "theta": g["theta"],
-            "v": sd,
-            "w": g["kappa"] * sd,
-            "vdot": sdd,
-            "wdot": g["dkappa_ds"] * sd**2 + g["kappa"] * sdd,
+            "v": v,
+            "w": w,
+            "vdot": vdot,
+            "wdot": wdot,
         }
 
     def grid(self, dt: float = 0.001) -> NDArray[np.float64]:

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..dynamics import inverse_dynamics
 from ..params import RobotParams
-from .reference import PhaseTiming, Reference, ScaledTiming, reference_torques
+from .reference import PhaseTiming, Reference, ScaledTiming, path_rates, reference_torques
 
 __all__ = [
     "ScalingResult",
@@ -129,9 +129,8 @@ def uniform_scaling(
     hi_lim, lo_lim = margin * params.motor_torque_max_nm, margin * params.motor_torque_min_nm
 
     def feasible(eta: float) -> bool:
-        v, vd = eta * sd, eta**2 * sdd
         sol = inverse_dynamics(
-            params, v, g["kappa"] * v, vd, g["dkappa_ds"] * v**2 + g["kappa"] * vd
+            params, *path_rates(g["kappa"], g["dkappa_ds"], eta * sd, eta**2 * sdd)
         )
         tau = np.stack([sol.tau_right, sol.tau_left])
         return bool(np.all(tau <= hi_lim) and np.all(tau >= lo_lim))
@@ -156,13 +155,11 @@ def _accel_bounds(params, kappa, dkappa, sd, lo_lim, hi_lim, grip=False):
     With ``grip``, states whose centripetal force exceeds the tyre friction on the driven
     wheels, ``|F1y + F2y| > mu (N1 + N2)``, are inadmissible (alpha > beta): the plant skids there.
     """
-    v = sd
-    w = kappa * v
-    wd0 = dkappa * v * v
-    c = inverse_dynamics(params, v, w, 0.0 * v, wd0)  # s'' = 0
-    c1 = inverse_dynamics(params, v, w, 1.0 + 0.0 * v, wd0 + kappa)  # s'' = 1
-    alpha = np.full(np.shape(v), -np.inf)
-    beta = np.full(np.shape(v), np.inf)
+    zero = 0.0 * np.asarray(sd, dtype=float)
+    c = inverse_dynamics(params, *path_rates(kappa, dkappa, sd, zero))  # s'' = 0
+    c1 = inverse_dynamics(params, *path_rates(kappa, dkappa, sd, zero + 1.0))  # s'' = 1
+    alpha = np.full(np.shape(c.tau_right), -np.inf)
+    beta = np.full(np.shape(c.tau_right), np.inf)
     for b, a1 in ((c.tau_right, c1.tau_right), (c.tau_left, c1.tau_left)):
         a = a1 - b  # tau = a s'' + b
         with np.errstate(divide="ignore", invalid="ignore"):
