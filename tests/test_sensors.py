@@ -6,17 +6,31 @@ import pytest
 from wmr_gym.params import THESIS_PARAMS as P
 from wmr_gym.plant import PymunkPlant
 from wmr_gym.sensors import (
-    Encoders,
-    SonarArray,
+    EncoderBatch,
+    SonarBatch,
     SonarSpec,
     left_pair_specs,
     wall_geometry_from_pair,
 )
-from wmr_gym.world import thesis_wall
+from wmr_gym.world import WallBatch, room, thesis_wall
+
+
+class _One:
+    """One robot's sonars against one world, read as the envs read them."""
+
+    def __init__(self, specs, world):
+        self.sonars = SonarBatch(tuple(specs), 1)
+        self.walls = WallBatch(1)
+        self.walls.set(0, world)
+        self.specs = self.sonars.specs
+
+    def update(self, plant, pose, t, rng):
+        return self.sonars.update(np.array([t]), np.array([pose]), self.walls, rng)[0]
 
 
 def _sonars(**kw):
-    return SonarArray(tuple(s.noiseless() for s in left_pair_specs(P, 1.2, n_rays=21, **kw)))
+    specs = tuple(s.noiseless() for s in left_pair_specs(P, 1.2, n_rays=21, **kw))
+    return _One(specs, thesis_wall())
 
 
 @pytest.mark.parametrize("d", [1.0, 1.7, 3.0])
@@ -48,7 +62,7 @@ def test_oblique_incidence_gives_no_echo():
     plant = PymunkPlant(P, thesis_wall())
     plant.reset(x_m=1.0, y_m=0.0, theta_rad=math.pi / 2 + math.radians(60))
     spec = SonarSpec(0.0, P.half_track_m, math.pi / 2, n_rays=1, max_incidence_rad=math.radians(30))
-    s = SonarArray((spec.noiseless(),))
+    s = _One((spec.noiseless(),), thesis_wall())
     r = s.update(plant, plant.pose, 0.0, np.random.default_rng(0))
     assert r[0] == spec.max_range_m
 
@@ -65,7 +79,7 @@ def test_noise_dropouts_and_update_period():
         random_reading_prob=0.0,
         update_period_s=0.1,
     )
-    s = SonarArray((spec,))
+    s = _One((spec,), thesis_wall())
     rng = np.random.default_rng(0)
     vals = []
     for k in range(2000):
@@ -79,14 +93,54 @@ def test_noise_dropouts_and_update_period():
 
 
 def test_encoder_quantisation_and_dead_reckoning():
-    enc = Encoders(P, counts_per_rev=100)
-    enc.reset((0.0, 0.0, 0.0), 0.0, 0.0)
+    enc = EncoderBatch(P, 1, counts_per_rev=100)
+    enc.reset(0, (0.0, 0.0, 0.0))
     step = 2 * math.pi / 100
-    enc.update(3.5 * step, 3.5 * step, 0.1)
-    assert enc.counts == (3, 3)
-    assert enc.pose[0] == pytest.approx(P.wheel_radius_m * 3 * step)
+    enc.update(np.array([[3.5 * step, 3.5 * step]]), 0.1)
+    assert enc.counts.tolist() == [[3, 3]]
+    assert enc.pose[0, 0] == pytest.approx(P.wheel_radius_m * 3 * step)
+    v, w = enc.body_rates()
+    assert v[0] == pytest.approx(P.wheel_radius_m * 3 * step / 0.1) and w[0] == 0.0
     with pytest.raises(ValueError, match="counts_per_rev"):
-        Encoders(P, counts_per_rev=0)
+        EncoderBatch(P, 1, counts_per_rev=0)
+
+
+def test_batched_raycast_equals_pymunk_segment_query():
+    """The sonars' NumPy ray casts see the same capsule walls as pymunk's own query."""
+    world = room(12.0, 10.0)
+    plant = PymunkPlant(P, world)
+    walls = WallBatch(1)
+    walls.set(0, world)
+    rng = np.random.default_rng(3)
+    n = 400
+    origin = np.stack([rng.uniform(0.5, 11.5, n), rng.uniform(0.5, 9.5, n)], axis=-1)
+    ang = rng.uniform(-math.pi, math.pi, n)
+    direction = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+    max_range = 8.0
+    dist, cos_inc = walls.raycast(origin[None], direction[None], max_range)
+    hits = 0
+    for k in range(n):
+        o = tuple(origin[k])
+        end = tuple(origin[k] + max_range * direction[k])
+        ref = plant.raycast(o, end)
+        if ref is None:
+            assert not np.isfinite(dist[0, k])
+            continue
+        hits += 1
+        assert dist[0, k] == pytest.approx(ref[0], abs=1e-9)
+        assert cos_inc[0, k] == pytest.approx(-(direction[k] @ ref[1:]), abs=1e-9)
+    assert hits > 100  # most rays of 8 m in a 12 x 10 room hit a wall
+
+
+def test_batched_clearance_equals_pymunk_point_query():
+    world = room(12.0, 10.0)
+    plant = PymunkPlant(P, world)
+    walls = WallBatch(1)
+    walls.set(0, world)
+    for pose in ((2.0, 2.0, 0.3), (1.05, 5.0, 0.0), (6.0, 5.0, 1.0), (10.9, 8.8, -0.7)):
+        plant.reset(*pose)
+        got = walls.clearance(plant.batch.outline_points(), 2.0)[0]
+        assert got == pytest.approx(plant.clearance(2.0), abs=1e-9)
 
 
 def test_bad_sonar_spec_named():

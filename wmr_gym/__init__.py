@@ -1,21 +1,51 @@
 """wmr_gym: Gymnasium environments of a torque-limited 4-wheel, 2-DOF wheeled mobile robot.
 
 ``import wmr_gym`` registers ``WMRWallFollow-v0`` and ``WMRPointToPose-v0`` with string entry
-points; nothing heavy (pymunk, pygame) is imported until an env is made.
+points, for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode=
+"vector_entry_point")`` (N robots in one native vector env); nothing heavy (pymunk, pygame) is
+imported until an env is made. :func:`register_task` registers a new task the same way.
 """
+
+from __future__ import annotations
+
+from typing import Any
 
 from gymnasium.envs.registration import register, registry
 
 from .params import THESIS_PARAMS, RobotParams
 
 __version__ = "0.1.0"
-__all__ = ["RobotParams", "THESIS_PARAMS", "ENV_IDS", "__version__"]
+__all__ = ["RobotParams", "THESIS_PARAMS", "ENV_IDS", "register_task", "__version__"]
 
 ENV_IDS = ("WMRWallFollow-v0", "WMRPointToPose-v0")
+#: Episode length of every registered id (control steps; 30 s at the default 20 Hz).
+MAX_EPISODE_STEPS = 600
 
-for _id, _entry in (
-    ("WMRWallFollow-v0", "wmr_gym.envs.wall_follow:WMRWallFollowEnv"),
-    ("WMRPointToPose-v0", "wmr_gym.envs.point_to_pose:WMRPointToPoseEnv"),
-):
+
+def register_task(
+    env_id: str, task: str, max_episode_steps: int = MAX_EPISODE_STEPS, **kwargs: Any
+) -> None:
+    """Register ``env_id`` for a task given as ``"module:TaskClass"`` (a
+    :class:`wmr_gym.tasks.Task` subclass): ``gym.make(env_id)`` then gives one robot on it and
+    ``gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point")`` N robots.
+    ``kwargs`` become the id's default options."""
+    if env_id in registry:
+        return
+    register(
+        id=env_id,
+        entry_point="wmr_gym.envs.base:WMREnv",
+        vector_entry_point="wmr_gym.envs.vector:WMRVectorEnv",
+        max_episode_steps=max_episode_steps,
+        kwargs={"task": task, **kwargs},
+    )
+
+
+for _id, _name in (("WMRWallFollow-v0", "WallFollow"), ("WMRPointToPose-v0", "PointToPose")):
     if _id not in registry:
-        register(id=_id, entry_point=_entry, max_episode_steps=600)
+        _module = "wall_follow" if _name == "WallFollow" else "point_to_pose"
+        register(
+            id=_id,
+            entry_point=f"wmr_gym.envs.{_module}:WMR{_name}Env",
+            vector_entry_point=f"wmr_gym.envs.vector:WMR{_name}VectorEnv",
+            max_episode_steps=MAX_EPISODE_STEPS,
+        )

@@ -305,23 +305,27 @@ def _solve(
     r1: float,
     r2: float,
     weights: DynamicsWeights,
-    homogeneous: bool = False,
+    homogeneous: Any = False,
 ) -> ContactSolution:
     """Particular solution + projection off the null direction ``nl`` (see module doc).
 
     ``homogeneous=True`` drops the terms that do not depend on the accelerations (weight,
-    centripetal, viscous), giving the linear part used by :func:`forward_dynamics`.
+    centripetal, viscous), giving the linear part used by :func:`forward_dynamics`. An array
+    ``inhom`` of 0/1 factors instead (``homogeneous="mask"``, factors in ``vdot``'s leading axis)
+    evaluates several cases in one pass; see :func:`_forward_batched`.
     """
     la, h, beta = p.half_track_m, p.com_height_m, p.gear_ratio
     kd, xr = p.coulomb_friction_coeff + p.rolling_friction_coeff, p.rolling_friction_coeff
     cy, le = p.castor_y_offset_m, p.castor_x_offset_m
     m, iz = p.total_mass_kg, p.yaw_inertia_kg_m2
     mw, xv = p.wheel_mass_kg, p.viscous_friction_kg_per_s
-    quarter, vw, visc1, visc2 = (
-        (0.0, 0.0, 0.0, 0.0)
-        if homogeneous
-        else (0.25 * p.weight_n, v * w, 0.5 * xv * r1 * r1 * st.w1, 0.5 * xv * r2 * r2 * st.w2)
-    )
+    if homogeneous is True:
+        quarter, vw, visc1, visc2 = 0.0, 0.0, 0.0, 0.0
+    else:
+        quarter, vw = 0.25 * p.weight_n, v * w
+        visc1, visc2 = 0.5 * xv * r1 * r1 * st.w1, 0.5 * xv * r2 * r2 * st.w2
+        if homogeneous is not False:  # an array of 0/1 factors: 1 keeps the state-only terms
+            quarter, vw, visc1, visc2 = (homogeneous * t for t in (quarter, vw, visc1, visc2))
     # normal loads with N1 + N2 = N3 + N4 = Mg / 2
     d34 = -h * m * vdot / le  # N3 - N4 (pitch)
     d21 = (-h * m * vw - cy * d34) / la  # N2 - N1 (roll)
@@ -400,6 +404,8 @@ def forward_dynamics(
     r1, r2 = _radii(params, radius_right_m, radius_left_m)
     st = _state(params, v, w, r1, r2)
     nl = _null(params, st, r1, r2, weights)
+    if isinstance(v, np.ndarray):
+        return _forward_batched(params, st, nl, v, w, tau_right, tau_left, r1, r2, weights)
     c0 = _solve(params, st, nl, v, w, 0.0, 0.0, r1, r2, weights)
     dv = _solve(params, st, nl, v, w, 1.0, 0.0, r1, r2, weights, homogeneous=True)
     dw = _solve(params, st, nl, v, w, 0.0, 1.0, r1, r2, weights, homogeneous=True)
@@ -413,6 +419,29 @@ def forward_dynamics(
         [f0 + fv * vdot + fw * wdot for f0, fv, fw in zip(c0, dv, dw, strict=True)]
     )
     return vdot, wdot, sol
+
+
+# rows: vdot, wdot, state-only factor; columns: at rest acceleration, unit v', unit w'
+_CASES = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
+
+def _forward_batched(p, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
+    """:func:`forward_dynamics` for arrays: the three evaluations of the particular solution
+    (at rest acceleration, and the unit responses to v' and w') stacked on a new leading axis of
+    length 3, so that every NumPy operation runs once on three times the data (the per-call
+    overhead, not the arithmetic, is what costs at batch sizes of a few hundred)."""
+    shape = (3,) + (1,) * v.ndim
+    vd, wd, inhom = (c.reshape(shape) for c in _CASES)
+    all3 = _solve(p, st, nl, v, w, vd, wd, r1, r2, weights, homogeneous=inhom)
+    t1, t2 = all3.tau_right, all3.tau_left
+    a11, a12, a21, a22 = t1[1], t1[2], t2[1], t2[2]
+    b1, b2 = tau_right - t1[0], tau_left - t2[0]
+    det = a11 * a22 - a12 * a21
+    vdot = (a22 * b1 - a12 * b2) / det
+    wdot = (a11 * b2 - a21 * b1) / det
+    stacked = np.stack(np.broadcast_arrays(*all3))  # (10, 3, ...)
+    sol = stacked[:, 0] + stacked[:, 1] * vdot + stacked[:, 2] * wdot
+    return vdot, wdot, ContactSolution._make(sol)
 
 
 def kinetic_energy(

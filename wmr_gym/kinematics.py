@@ -226,13 +226,13 @@ def controllability_rank(offset_m: float, pose: Any, tol: float = 1e-6) -> int:
 
 
 def dead_reckoning_step(
-    pose: tuple[float, float, float],
-    dphi_right_rad: float,
-    dphi_left_rad: float,
+    pose: tuple[Any, Any, Any],
+    dphi_right_rad: Any,
+    dphi_left_rad: Any,
     params: RobotParams,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
-) -> tuple[float, float, float]:
+) -> tuple[Any, Any, Any]:
     """One dead-reckoning update (4-1..4-3) from encoder increments in rad over one sample.
 
     ``ds = (R1 dphi1 + R2 dphi2) / 2``, ``dtheta = (R1 dphi1 - R2 dphi2) / (2 l_a)``, then a step
@@ -245,7 +245,8 @@ def dead_reckoning_step(
     dth = (s1 - s2) / (2.0 * params.half_track_m)
     x, y, th = pose
     mid = th + 0.5 * dth
-    return (x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth)
+    xp = np if isinstance(mid, np.ndarray) else math
+    return (x + ds * xp.cos(mid), y + ds * xp.sin(mid), th + dth)
 
 
 def calibrate_wheel_radii(

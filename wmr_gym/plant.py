@@ -1,26 +1,29 @@
-"""The pymunk plant: one rigid body driven by :mod:`wmr_gym.dynamics`, in a world of walls.
+"""The pymunk plant: N robots driven by :mod:`wmr_gym.dynamics`, each in its own world of walls.
 
 pymunk is imported here and nowhere else in the package.
 
-Each physics sub-step of ``dt`` seconds:
+:class:`BatchPlant` holds N robots in **one** pymunk ``Space``. Robot ``i``'s walls are placed in
+its own region of the plane (its world's frame shifted by ``origin[i]``), and robots collide
+with walls only, never with each other, so the N robots are N independent plants. State is read
+and written in bulk with ``pymunk.batch``; the thesis's dynamics are evaluated for all N robots
+at once by :func:`~wmr_gym.dynamics.forward_dynamics`'s array path (plain floats when N = 1,
+which is faster there). Everything the plant reports is in each world's own frame.
 
-1. the motor torques are checked (NaN/inf raise ``ValueError``) and saturated to
-   ``[tau_min, tau_max]``; the saturation is reported;
-2. inside the body's ``velocity_func`` (pymunk's velocity-integration phase) the body-frame speed
-   v, lateral slip speed and yaw rate w are read off the body, ``dynamics.forward_dynamics`` gives
-   the accelerations and the wheel/castor floor forces, and their net force and moment are
-   integrated (semi-implicit Euler);
+Each physics sub-step of ``dt`` seconds, for every robot:
+
+1. the motor torques (held over the control step) were checked (NaN/inf raise ``ValueError``)
+   and saturated to ``[tau_min, tau_max]``; the saturation is reported;
+2. from the state at the start of the sub-step the body-frame speed ``v`` along the heading at
+   the middle of the coming position update (``theta + w dt / 2``, the chord of the arc the
+   wheels roll: the mid-point rule of dead reckoning, 4-3) and the yaw rate ``w`` give, through
+   ``forward_dynamics``, the accelerations and the wheel/castor floor forces;
 3. the **lateral no-slip constraint** at the driven axle is an impulse that cancels the lateral
-   velocity, capped at ``mu (N1 + N2) dt`` (the tyre friction on the driven wheels' normal loads):
-   a violent command skids, and the plant reports it;
-4. pymunk then resolves wall contacts (static segments), which change the velocity; the
-   velocity is read back next sub-step, so walls push the robot as they should.
-
-Chipmunk integrates positions *before* velocities in a step, with the velocity of the previous
-step. To keep the rolling constraint second-order accurate the velocity is set along the heading
-at the middle of the coming position update, ``theta + w dt / 2``, the chord of the arc the wheels
-roll (the same mid-point rule as dead reckoning, 4-3). The plant agrees with the analytic model
-integrated finely to well under a centimetre over 10 s (tests).
+   velocity, capped at ``mu (N1 + N2) dt`` (the tyre friction on the driven wheels' normal
+   loads): a violent command skids, and the plant reports it;
+4. the velocity this gives is handed to Chipmunk as a force and torque, so that Chipmunk's own
+   step keeps its order: positions move with the velocity of the previous sub-step, then the
+   velocity is updated, then wall contacts (static segments) are resolved and change it; the
+   next sub-step reads it back, so walls push the robot as they should.
 
 Longitudinal slip is not modelled (the thesis's no-slip assumption): at the torque limit a wheel
 pushes ``beta tau_max / R = 667 N`` while ``mu N`` is only about 240 N, so a real robot of these
@@ -30,27 +33,510 @@ numbers would spin its wheels; the plant transmits the traction regardless, and 
 Wheel encoders: each wheel's angle integrates its rolling rate ``(v +/- l_a w) / R_i`` with the
 plant's *true* radii (unequal radii are an option), so a radius mismatch bends a straight command
 into an arc that the encoders cannot see (SPEC 6).
+
+Wheel order: inside the package wheel 1 is the **right** wheel and wheel 2 the left one (the
+thesis's numbering); arrays with a wheel axis are ``(..., 2)`` in that order.
+:func:`wheels_from_action` and :func:`action_order` are the one place where the action's
+(left, right) order is converted.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import pymunk
+import pymunk.batch as pb
 
 from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_dynamics
 from .params import RobotParams
 from .world import World
 
-__all__ = ["PymunkPlant", "PlantState"]
+__all__ = [
+    "BatchPlant",
+    "PymunkPlant",
+    "PlantState",
+    "ParamsBatch",
+    "wheels_from_action",
+    "action_order",
+]
 
 ROBOT_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2
 ROBOT_CATEGORY = 0b01
 WALL_CATEGORY = 0b10
 _WALLS_ONLY = pymunk.ShapeFilter(mask=WALL_CATEGORY)
-_OUTLINE_SAMPLES = ((1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1))
+#: Points of the body outline (in units of half length, half track) for the wall clearance.
+OUTLINE_SAMPLES = ((1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1))
+#: Distance between the regions of the plane that hold the N worlds (m); worlds must fit in it.
+REGION_SPACING_M = 200.0
+
+_STATE_FIELDS = (
+    pb.BodyFields.POSITION
+    | pb.BodyFields.ANGLE
+    | pb.BodyFields.VELOCITY
+    | pb.BodyFields.ANGULAR_VELOCITY
+)
+_FORCE_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+
+
+def wheels_from_action(action_lr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(left, right) along the last axis -> (right, left): the package's wheel 1, wheel 2."""
+    return action_lr[..., 1], action_lr[..., 0]
+
+
+def action_order(per_wheel: np.ndarray) -> np.ndarray:
+    """Per-wheel values (..., 2: right, left) -> (..., 2) in the action's (left, right) order."""
+    return np.ascontiguousarray(per_wheel[..., ::-1])
+
+
+class ParamsBatch:
+    """N :class:`RobotParams` as one object whose every field and derived quantity is an array
+    of shape (N,): it stands in for a ``RobotParams`` in :mod:`wmr_gym.dynamics`, which then
+    evaluates N robots with different (randomised) parameters at once."""
+
+    NAMES = tuple(RobotParams.__dataclass_fields__) + (
+        "total_mass_kg",
+        "com_height_m",
+        "yaw_inertia_kg_m2",
+        "weight_n",
+    )
+
+    def __init__(self, params: list[RobotParams]) -> None:
+        self.n = len(params)
+        for name in self.NAMES:
+            setattr(self, name, np.array([getattr(p, name) for p in params], dtype=float))
+
+    def set(self, i: int, p: RobotParams) -> None:
+        for name in self.NAMES:
+            getattr(self, name)[i] = getattr(p, name)
+
+    if TYPE_CHECKING:  # every name in NAMES is an array attribute
+
+        def __getattr__(self, name: str) -> np.ndarray: ...
+
+
+class _Scalar:
+    """The handful of array functions the sub-step kernel needs, on plain floats (N = 1)."""
+
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+    abs = staticmethod(abs)
+    copysign = staticmethod(math.copysign)
+
+    @staticmethod
+    def where(cond, a, b):
+        return a if cond else b
+
+
+def _substep(xp, p, r1, r2, weights, th, vx, vy, w, tau1, tau2, dt):
+    """One physics sub-step's velocity update (module doc, steps 2-3), for floats or arrays.
+
+    ``th, vx, vy, w``: heading, world velocity and yaw rate at the start of the sub-step.
+    Returns the new world velocity and yaw rate, the wheels' rolled angles, and diagnostics.
+    """
+    mid = th + 0.5 * w * dt  # heading in the middle of this sub-step's position update
+    v = vx * xp.cos(mid) + vy * xp.sin(mid)
+    vdot, wdot, sol = forward_dynamics(p, v, w, tau1, tau2, weights, r1, r2)
+    la = p.half_track_m
+    dphi1 = (v + la * w) / r1 * dt
+    dphi2 = (v - la * w) / r2 * dt
+    v_new = v + vdot * dt
+    w_new = w + wdot * dt
+    mid_new = th + w * dt + 0.5 * w_new * dt  # the next position update's middle heading
+    cn, sn = xp.cos(mid_new), xp.sin(mid_new)
+    m = p.total_mass_kg
+    # the old world velocity seen in the new frame: its lateral part is what the no-slip
+    # impulse has to cancel (centripetal turning of the velocity, plus any slip or wall push);
+    # the castors' lateral rolling resistance adds to it
+    castor_lateral_n = m * v * w - (sol.fy_right + sol.fy_left)  # C3y + C4y, from eq. 4
+    lat_free = -vx * sn + vy * cn + castor_lateral_n / m * dt
+    cap = p.tire_friction_coeff * (sol.n_right + sol.n_left) * dt
+    need = -m * lat_free
+    skid = xp.abs(need) > cap
+    lat_new = xp.where(skid, lat_free + xp.copysign(cap, need) / m, 0.0)
+    vx_new = v_new * cn - lat_new * sn
+    vy_new = v_new * sn + lat_new * cn
+    mu = p.tire_friction_coeff
+    traction = (xp.abs(sol.fx_right) > mu * sol.n_right) | (xp.abs(sol.fx_left) > mu * sol.n_left)
+    return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction
+
+
+class BatchPlant:
+    """N robots as pymunk bodies, each in its own :class:`~wmr_gym.world.World`.
+
+    Parameters
+    ----------
+    n: number of robots.
+    params: the robots' nominal parameters (geometry is shared; each robot's masses, friction
+        and radii are set per episode by :meth:`place`).
+    dt: physics sub-step in seconds (default 0.01 s).
+    weights: minimum-norm weights of the dynamics (3-15).
+
+    Per-robot state (arrays, world frames): ``pose`` (N, 3: x m, y m, theta rad, unwrapped),
+    ``v_m_per_s``, ``w_rad_per_s``, ``wheel_angle_rad`` (N, 2: right, left), and after each
+    :meth:`step`: ``applied_torque_nm`` (N, 2), ``saturated`` (N, 2), ``in_contact``,
+    ``contact_impulse_ns``, ``skidding``, ``lateral_slip_m_per_s``,
+    ``traction_exceeds_friction``, ``normal_loads_n`` (N, 4: right, left, front, rear).
+    """
+
+    def __init__(
+        self,
+        n: int,
+        params: RobotParams,
+        dt: float = 0.01,
+        weights: DynamicsWeights = DEFAULT_WEIGHTS,
+    ) -> None:
+        if not (isinstance(n, (int, np.integer)) and n >= 1):
+            raise ValueError(f"BatchPlant: n must be a positive integer, got {n!r}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"BatchPlant: dt must be a positive number of seconds, got {dt!r}")
+        self.n = int(n)
+        self.dt = float(dt)
+        self.weights = weights
+        self.nominal = params
+        self.params = ParamsBatch([params] * self.n)
+        self.robot_params: list[RobotParams] = [params] * self.n  # as last placed
+        self.radius_right_m = np.full(self.n, params.wheel_radius_m)
+        self.radius_left_m = np.full(self.n, params.wheel_radius_m)
+        side = math.ceil(math.sqrt(self.n))
+        k = np.arange(self.n)
+        self.origin = REGION_SPACING_M * np.stack([k % side, k // side], axis=1).astype(float)
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = 20
+        space.collision_slop = 0.005  # m of allowed overlap
+        space.collision_bias = 1e-5  # overlap left after 1 s: resolve penetration quickly
+        self.space = space
+        self.bodies: list[pymunk.Body] = []
+        self._id_to_index: dict[int, int] = {}
+        for i in range(self.n):
+            self._new_body(i, params)
+        self.wall_shapes: list[list[pymunk.Segment]] = [[] for _ in range(self.n)]
+        self.worlds: list[World | None] = [None] * self.n
+        self._buf = pb.Buffer()
+        self._lay_state = pb.get_body_layout(_STATE_FIELDS)
+        flay = pb.get_body_layout(_FORCE_FIELDS)
+        # one spare record: the static body, listed once it holds wall shapes (force ignored)
+        self._force_rec = np.zeros((self.n + 1, flay.float_stride))
+        self._force_cols = (flay[pb.BodyFields.FORCE][0], flay[pb.BodyFields.TORQUE][0])
+        self._set_buf = pb.Buffer()
+        self._map_records()
+        space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, post_solve=self._on_contact)
+        self.mass = np.full(self.n, params.total_mass_kg)
+        self.inertia = np.full(self.n, params.yaw_inertia_kg_m2)
+        # state
+        self.time_s = np.zeros(self.n)
+        self.pose = np.zeros((self.n, 3))
+        self.velocity_world = np.zeros((self.n, 2))
+        self.v_m_per_s = np.zeros(self.n)
+        self.w_rad_per_s = np.zeros(self.n)
+        self.wheel_angle_rad = np.zeros((self.n, 2))
+        self.applied_torque_nm = np.zeros((self.n, 2))
+        self.saturated = np.zeros((self.n, 2), dtype=bool)
+        self.in_contact = np.zeros(self.n, dtype=bool)
+        self.contact_impulse_ns = np.zeros(self.n)
+        self.skidding = np.zeros(self.n, dtype=bool)
+        self.lateral_slip_m_per_s = np.zeros(self.n)
+        self.traction_exceeds_friction = np.zeros(self.n, dtype=bool)
+        self.normal_loads_n = np.tile(np.array(params.rest_normal_loads_n), (self.n, 1))
+        self.torque_min_nm = np.full(self.n, params.motor_torque_min_nm)
+        self.torque_max_nm = np.full(self.n, params.motor_torque_max_nm)
+        self._read_state()
+
+    def _new_body(self, i: int, params: RobotParams) -> pymunk.Body:
+        """A fresh body for robot ``i`` (Chipmunk keeps a contact's position bias on the body, so a
+        reused body would carry the last episode's wall push into the first step of the next)."""
+        la, lb = self.nominal.half_track_m, self.nominal.half_length_m
+        body = pymunk.Body(params.total_mass_kg, params.yaw_inertia_kg_m2)
+        body.position = tuple(self.origin[i])
+        shape = pymunk.Poly.create_box(body, (2 * lb, 2 * la))
+        shape.friction = 0.5
+        shape.elasticity = 0.0
+        shape.collision_type = ROBOT_COLLISION_TYPE
+        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CATEGORY, mask=WALL_CATEGORY)
+        if i < len(self.bodies):
+            old = self.bodies[i]
+            self.space.remove(old, *old.shapes)
+            del self._id_to_index[old.id]
+            self.bodies[i] = body
+        else:
+            self.bodies.append(body)
+        self.space.add(body, shape)
+        self._id_to_index[body.id] = i
+        return body
+
+    def _map_records(self) -> None:
+        """Which batch record holds which robot. Chipmunk lists the dynamic bodies (the robots)
+        first, then the static body once it holds wall shapes."""
+        buf = self._buf
+        buf.clear()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, buf)
+        ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)[: self.n]
+        order = np.array([self._id_to_index.get(int(b), -1) for b in ids])
+        if sorted(order.tolist()) != list(range(self.n)):
+            raise RuntimeError("BatchPlant: pymunk did not list the robot bodies first")
+        self._order = order  # record k holds robot _order[k]
+        self._inverse = np.argsort(order)  # robot i is record _inverse[i]
+        self._records_stale = False
+
+    # ------------------------------------------------------------------------------------------
+    def place(
+        self,
+        i: int,
+        params: RobotParams,
+        world: World | None,
+        pose: tuple[float, float, float],
+        v_m_per_s: float = 0.0,
+        radius_right_m: float | None = None,
+        radius_left_m: float | None = None,
+    ) -> None:
+        """Start robot ``i`` afresh: its parameters, world, pose (world frame) and speed.
+
+        Its old walls are removed and the new ones added, so no contact impulse cached by
+        Chipmunk survives into the new episode (replays stay exact).
+        """
+        for name, r in (("radius_right_m", radius_right_m), ("radius_left_m", radius_left_m)):
+            if r is not None and not (math.isfinite(r) and r > 0):
+                raise ValueError(f"BatchPlant: {name} must be > 0, got {r!r}")
+        x, y, th = (float(c) for c in pose)
+        space = self.space
+        for seg in self.wall_shapes[i]:
+            space.remove(seg)
+        self.wall_shapes[i] = []
+        ox, oy = self.origin[i]
+        if world is not None:
+            bx0, by0, bx1, by1 = world.bounds()
+            half = 0.5 * REGION_SPACING_M
+            if max(abs(bx0), abs(by0), abs(bx1), abs(by1)) > half - 10.0:
+                raise ValueError(
+                    f"BatchPlant: world {world.name!r} spans {world.bounds()!r} m; worlds must "
+                    f"lie within +/-{half - 10.0:g} m of their origin"
+                )
+            radius = 0.5 * world.wall_thickness_m
+            for a, b in world.walls:
+                seg = pymunk.Segment(
+                    space.static_body, (a[0] + ox, a[1] + oy), (b[0] + ox, b[1] + oy), radius
+                )
+                seg.friction = 0.5
+                seg.elasticity = 0.0
+                seg.collision_type = WALL_COLLISION_TYPE
+                seg.filter = pymunk.ShapeFilter(categories=WALL_CATEGORY)
+                space.add(seg)
+                self.wall_shapes[i].append(seg)
+        self.worlds[i] = world
+        self.params.set(i, params)
+        self.robot_params[i] = params
+        self.radius_right_m[i] = params.wheel_radius_m if radius_right_m is None else radius_right_m
+        self.radius_left_m[i] = params.wheel_radius_m if radius_left_m is None else radius_left_m
+        self.torque_min_nm[i] = params.motor_torque_min_nm
+        self.torque_max_nm[i] = params.motor_torque_max_nm
+        body = self._new_body(i, params)
+        self._records_stale = True
+        self.mass[i], self.inertia[i] = body.mass, body.moment
+        body.position = (x + ox, y + oy)
+        body.angle = th
+        body.velocity = (v_m_per_s * math.cos(th), v_m_per_s * math.sin(th))
+        space.reindex_shapes_for_body(body)
+        self.time_s[i] = 0.0
+        self.wheel_angle_rad[i] = 0.0
+        self.applied_torque_nm[i] = 0.0
+        self.saturated[i] = False
+        self.in_contact[i] = False
+        self.contact_impulse_ns[i] = 0.0
+        self.skidding[i] = False
+        self.lateral_slip_m_per_s[i] = 0.0
+        self.traction_exceeds_friction[i] = False
+        self.normal_loads_n[i] = params.rest_normal_loads_n
+        self.pose[i] = (x, y, th)
+        self.velocity_world[i] = tuple(body.velocity)
+        self.w_rad_per_s[i] = 0.0
+        self.v_m_per_s[i] = float(v_m_per_s)
+
+    # --- pickling and copying: the batch buffers are rebuilt, body ids re-read ----------------
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        for key in ("_buf", "_set_buf", "_id_to_index"):
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._buf, self._set_buf = pb.Buffer(), pb.Buffer()
+        self._id_to_index = {b.id: i for i, b in enumerate(self.bodies)}
+        self._map_records()
+
+    # ------------------------------------------------------------------------------------------
+    def saturate(self, tau_right: np.ndarray, tau_left: np.ndarray) -> np.ndarray:
+        """Check (finite) and clip to each robot's motor limits; returns (N, 2) right, left."""
+        tau = np.stack([np.asarray(tau_right, float), np.asarray(tau_left, float)], axis=-1)
+        tau = np.broadcast_to(tau, (self.n, 2))
+        if not np.all(np.isfinite(tau)):
+            bad = np.argwhere(~np.isfinite(tau))[0]
+            name = ("tau_right", "tau_left")[bad[1]]
+            raise ValueError(
+                f"BatchPlant: motor torque {name} of robot {bad[0]} must be finite, "
+                f"got {tau[bad[0], bad[1]]!r}"
+            )
+        return np.clip(tau, self.torque_min_nm[:, None], self.torque_max_nm[:, None])
+
+    def step(self, tau_right_nm: Any, tau_left_nm: Any, n_substeps: int = 1) -> None:
+        """Advance every robot ``n_substeps`` physics steps with its motor torques held."""
+        if self._records_stale:
+            self._map_records()
+        if self.n == 1:
+            self._step_scalar(tau_right_nm, tau_left_nm, n_substeps)
+        else:
+            tau = self.saturate(tau_right_nm, tau_left_nm)
+            raw = np.broadcast_to(
+                np.stack([np.asarray(tau_right_nm, float), np.asarray(tau_left_nm, float)], -1),
+                (self.n, 2),
+            )
+            self.saturated = tau != raw
+            self.applied_torque_nm = tau.copy()
+            self.in_contact = np.zeros(self.n, dtype=bool)
+            self.contact_impulse_ns = np.zeros(self.n)
+            self._step_batched(n_substeps)
+        self.time_s += n_substeps * self.dt
+
+    def _step_batched(self, n_substeps: int) -> None:
+        dt, space = self.dt, self.space
+        p, r1, r2 = self.params, self.radius_right_m, self.radius_left_m
+        t1, t2 = self.applied_torque_nm[:, 0], self.applied_torque_nm[:, 1]
+        skid_any = np.zeros(self.n, dtype=bool)
+        rec, (fc, tc) = self._force_rec, self._force_cols
+        order = self._inverse
+        for _ in range(n_substeps):
+            th = self.pose[:, 2].copy()
+            vx, vy = self.velocity_world[:, 0], self.velocity_world[:, 1]
+            w = self.w_rad_per_s
+            vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
+                np, p, r1, r2, self.weights, th, vx, vy, w, t1, t2, dt
+            )
+            self.wheel_angle_rad[:, 0] += d1
+            self.wheel_angle_rad[:, 1] += d2
+            skid_any |= skid
+            # hand the new velocity to Chipmunk as the force that integrates to it
+            rec[order, fc] = self.mass * (vxn - vx) / dt
+            rec[order, fc + 1] = self.mass * (vyn - vy) / dt
+            rec[order, tc] = self.inertia * (wn - w) / dt
+            self._set_buf.set_float_buf(rec.reshape(-1))
+            pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
+            space.step(dt)
+            self._read_state()
+        self._diagnostics(skid_any, lat, sol, trac)
+
+    def _step_scalar(self, tau_right_nm: Any, tau_left_nm: Any, n_substeps: int) -> None:
+        """N = 1 in plain floats (NumPy's per-call cost would dominate a single robot)."""
+        t1, t2 = (
+            float(np.asarray(tau_right_nm).reshape(-1)[0]),
+            float(np.asarray(tau_left_nm).reshape(-1)[0]),
+        )
+        for name, t in (("tau_right", t1), ("tau_left", t2)):
+            if not math.isfinite(t):
+                raise ValueError(
+                    f"BatchPlant: motor torque {name} of robot 0 must be finite, got {t!r}"
+                )
+        lo, hi = float(self.torque_min_nm[0]), float(self.torque_max_nm[0])
+        c1, c2 = min(max(t1, lo), hi), min(max(t2, lo), hi)
+        self.saturated[0] = (c1 != t1, c2 != t2)
+        self.applied_torque_nm[0] = (c1, c2)
+        self.in_contact[0] = False
+        self.contact_impulse_ns[0] = 0.0
+        dt, space, body = self.dt, self.space, self.bodies[0]
+        p, r1, r2 = (
+            self.robot_params[0],
+            float(self.radius_right_m[0]),
+            float(self.radius_left_m[0]),
+        )
+        a1, a2 = float(self.wheel_angle_rad[0, 0]), float(self.wheel_angle_rad[0, 1])
+        m, iz = body.mass, body.moment
+        skid_any = False
+        for _ in range(n_substeps):
+            th = body.angle
+            vx, vy = body.velocity
+            w = body.angular_velocity
+            vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
+                _Scalar, p, r1, r2, self.weights, th, vx, vy, w, c1, c2, dt
+            )
+            a1 += d1
+            a2 += d2
+            skid_any = skid_any or skid
+            body.force = (m * (vxn - vx) / dt, m * (vyn - vy) / dt)
+            body.torque = iz * (wn - w) / dt
+            space.step(dt)
+        self.wheel_angle_rad[0] = (a1, a2)
+        x, y = body.position
+        th = body.angle
+        vx, vy = body.velocity
+        w = body.angular_velocity
+        ox, oy = self.origin[0]
+        self.pose[0] = (x - ox, y - oy, th)
+        self.velocity_world[0] = (vx, vy)
+        self.w_rad_per_s[0] = w
+        mid = th + 0.5 * w * dt
+        self.v_m_per_s[0] = vx * math.cos(mid) + vy * math.sin(mid)
+        self.skidding[0] = skid_any
+        self.lateral_slip_m_per_s[0] = lat
+        self.traction_exceeds_friction[0] = trac
+        self.normal_loads_n[0] = (sol.n_right, sol.n_left, sol.n_front, sol.n_rear)
+
+    def _diagnostics(self, skid, lat, sol, trac) -> None:
+        self.skidding = np.asarray(skid, dtype=bool).reshape(self.n)
+        self.lateral_slip_m_per_s = np.asarray(lat, dtype=float).reshape(self.n)
+        self.traction_exceeds_friction = np.asarray(trac, dtype=bool).reshape(self.n)
+        self.normal_loads_n = np.stack(
+            [
+                np.asarray(f, dtype=float).reshape(self.n)
+                for f in (sol.n_right, sol.n_left, sol.n_front, sol.n_rear)
+            ],
+            axis=-1,
+        )
+
+    def _on_contact(self, arbiter, space, data) -> None:
+        """Chipmunk's post-solve callback: called only for robot-wall pairs in contact."""
+        i = self._id_to_index[arbiter.shapes[0].body.id]
+        self.in_contact[i] = True
+        self.contact_impulse_ns[i] += abs(arbiter.total_impulse)
+
+    def _read_state(self) -> None:
+        """Pose, world velocity and yaw rate of every robot, and the body-frame speed v."""
+        buf = self._buf
+        buf.clear()
+        pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
+        lay = self._lay_state
+        rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, lay.float_stride)
+        rec = rec[self._inverse]  # robot order (drops the static body's record)
+        pos = rec[:, lay[pb.BodyFields.POSITION][0] : lay[pb.BodyFields.POSITION][0] + 2]
+        th = rec[:, lay[pb.BodyFields.ANGLE][0]]
+        vel = rec[:, lay[pb.BodyFields.VELOCITY][0] : lay[pb.BodyFields.VELOCITY][0] + 2]
+        w = rec[:, lay[pb.BodyFields.ANGULAR_VELOCITY][0]]
+        self.pose[:, :2] = pos - self.origin
+        self.pose[:, 2] = th
+        self.velocity_world[:] = vel
+        self.w_rad_per_s = w.copy()
+        mid = th + 0.5 * w * self.dt
+        self.v_m_per_s = vel[:, 0] * np.cos(mid) + vel[:, 1] * np.sin(mid)
+
+    # ------------------------------------------------------------------------------------------
+    def wheel_rates(self) -> np.ndarray:
+        """True wheel spin rates (N, 2: right, left) in rad/s."""
+        la = self.params.half_track_m
+        v, w = self.v_m_per_s, self.w_rad_per_s
+        return np.stack(
+            [(v + la * w) / self.radius_right_m, (v - la * w) / self.radius_left_m], axis=-1
+        )
+
+    def outline_points(self) -> np.ndarray:
+        """The body outline's sample points (N, 8, 2) in each world's frame."""
+        x, y, th = self.pose[:, 0:1], self.pose[:, 1:2], self.pose[:, 2:3]
+        c, s = np.cos(th), np.sin(th)
+        samples = np.array(OUTLINE_SAMPLES, dtype=float)
+        px = samples[:, 0] * self.params.half_length_m[:, None]
+        py = samples[:, 1] * self.params.half_track_m[:, None]
+        return np.stack([x + c * px - s * py, y + s * px + c * py], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -66,15 +552,8 @@ class PlantState:
     wheel_angle_left_rad: float
 
 
-def _check_torque(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"PymunkPlant: motor torque {name} must be finite, got {value!r}")
-    return value
-
-
 class PymunkPlant:
-    """The robot as a pymunk body in a :class:`~wmr_gym.world.World`.
+    """One robot: a :class:`BatchPlant` of one, with plain-float accessors.
 
     Parameters
     ----------
@@ -94,154 +573,44 @@ class PymunkPlant:
         radius_left_m: float | None = None,
         weights: DynamicsWeights = DEFAULT_WEIGHTS,
     ) -> None:
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"PymunkPlant: dt must be a positive number of seconds, got {dt!r}")
-        for name, r in (("radius_right_m", radius_right_m), ("radius_left_m", radius_left_m)):
-            if r is not None and not (math.isfinite(r) and r > 0):
-                raise ValueError(f"PymunkPlant: {name} must be > 0, got {r!r}")
         self.params = params
         self.world = world
-        self.dt = float(dt)
-        self.radius_right_m = params.wheel_radius_m if radius_right_m is None else radius_right_m
-        self.radius_left_m = params.wheel_radius_m if radius_left_m is None else radius_left_m
-        self.weights = weights
-        self.reset()
+        self.batch = BatchPlant(1, params, dt, weights)
+        self.dt = self.batch.dt
+        self._radii = (radius_right_m, radius_left_m)
+        self.batch.place(0, params, world, (0.0, 0.0, 0.0), 0.0, *self._radii)
+        self.radius_right_m = float(self.batch.radius_right_m[0])
+        self.radius_left_m = float(self.batch.radius_left_m[0])
 
-    # ------------------------------------------------------------------------------------------
     def reset(
         self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float = 0.0, v_m_per_s: float = 0.0
     ) -> None:
-        """Build the pymunk Space afresh (cached contact impulses would break replay)."""
-        p = self.params
-        space = pymunk.Space()
-        space.gravity = (0.0, 0.0)
-        space.iterations = 20
-        space.collision_slop = 0.005  # m of allowed overlap
-        space.collision_bias = 1e-5  # overlap left after 1 s: resolve penetration quickly
-        body = pymunk.Body(p.total_mass_kg, p.yaw_inertia_kg_m2)
-        body.position = (x_m, y_m)
-        body.angle = theta_rad
-        body.velocity = (v_m_per_s * math.cos(theta_rad), v_m_per_s * math.sin(theta_rad))
-        body.velocity_func = self._velocity_func
-        la, lb = p.half_track_m, p.half_length_m
-        shape = pymunk.Poly.create_box(body, (2 * lb, 2 * la))
-        shape.friction = 0.5
-        shape.elasticity = 0.0
-        shape.collision_type = ROBOT_COLLISION_TYPE
-        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CATEGORY)
-        space.add(body, shape)
-        self.wall_shapes: list[pymunk.Segment] = []
-        if self.world is not None:
-            radius = 0.5 * self.world.wall_thickness_m
-            for a, b in self.world.walls:
-                seg = pymunk.Segment(space.static_body, a, b, radius)
-                seg.friction = 0.5
-                seg.elasticity = 0.0
-                seg.collision_type = WALL_COLLISION_TYPE
-                seg.filter = pymunk.ShapeFilter(categories=WALL_CATEGORY)
-                space.add(seg)
-                self.wall_shapes.append(seg)
-        space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, post_solve=self._on_contact)
-        self.space, self.body, self.shape = space, body, shape
-        self.time_s = 0.0
-        self.wheel_angle_right_rad = 0.0
-        self.wheel_angle_left_rad = 0.0
-        self.v_m_per_s = float(v_m_per_s)
-        self.w_rad_per_s = 0.0
-        self.lateral_slip_m_per_s = 0.0
-        self.skidding = False
-        self.in_contact = False
-        self.contact_impulse_ns = 0.0
-        self.traction_exceeds_friction = False
-        self.applied_torque_nm = (0.0, 0.0)
-        self.saturated = (False, False)
-        self.normal_loads_n = p.rest_normal_loads_n
-
-    # ------------------------------------------------------------------------------------------
-    def _on_contact(self, arbiter, space, data) -> None:
-        self.in_contact = True
-        self.contact_impulse_ns += abs(arbiter.total_impulse)
-
-    def _velocity_func(self, body, gravity, damping, dt) -> None:
-        p = self.params
-        w = body.angular_velocity
-        th = body.angle
-        # body-frame velocity along the heading of the position update just made
-        mid = th - 0.5 * w * dt
-        c, s = math.cos(mid), math.sin(mid)
-        vx, vy = body.velocity
-        v = vx * c + vy * s
-        tau1, tau2 = self.applied_torque_nm
-        vdot, wdot, sol = forward_dynamics(
-            p, v, w, tau1, tau2, self.weights, self.radius_right_m, self.radius_left_m
-        )
-        # encoders: the wheels rolled with this (v, w) during that position update
-        la = p.half_track_m
-        self.wheel_angle_right_rad += (v + la * w) / self.radius_right_m * dt
-        self.wheel_angle_left_rad += (v - la * w) / self.radius_left_m * dt
-        v_new = v + vdot * dt
-        w_new = w + wdot * dt
-        mid_new = th + 0.5 * w_new * dt
-        # the old world velocity seen in the new frame: its lateral part is what the no-slip
-        # impulse has to cancel (centripetal turning of the velocity, plus any slip or wall push);
-        # the castors' lateral rolling resistance adds to it
-        cn, sn = math.cos(mid_new), math.sin(mid_new)
-        m = p.total_mass_kg
-        castor_lateral_n = m * v * w - (sol.fy_right + sol.fy_left)  # C3y + C4y, from eq. 4
-        lat_free = -vx * sn + vy * cn + castor_lateral_n / m * dt
-        cap = p.tire_friction_coeff * (sol.n_right + sol.n_left) * dt
-        need = -m * lat_free
-        if abs(need) <= cap:
-            lat_new = 0.0
-            self.skidding = False
-        else:
-            lat_new = lat_free + math.copysign(cap, need) / m
-            self.skidding = True
-        self.lateral_slip_m_per_s = lat_new
-        body.velocity = (v_new * cn - lat_new * sn, v_new * sn + lat_new * cn)
-        body.angular_velocity = w_new
-        self.normal_loads_n = (sol.n_right, sol.n_left, sol.n_front, sol.n_rear)
-        limit = p.tire_friction_coeff
-        self.traction_exceeds_friction = (
-            abs(sol.fx_right) > limit * sol.n_right or abs(sol.fx_left) > limit * sol.n_left
-        )
-
-    # ------------------------------------------------------------------------------------------
-    def saturate(self, tau_right: float, tau_left: float) -> tuple[float, float, bool, bool]:
-        """Clip to the motor limits; returns (tau_right, tau_left, sat_right, sat_left)."""
-        lo, hi = self.params.motor_torque_min_nm, self.params.motor_torque_max_nm
-        t1 = _check_torque("tau_right", tau_right)
-        t2 = _check_torque("tau_left", tau_left)
-        c1, c2 = min(max(t1, lo), hi), min(max(t2, lo), hi)
-        return c1, c2, c1 != t1, c2 != t2
+        self.batch.place(0, self.params, self.world, (x_m, y_m, theta_rad), v_m_per_s, *self._radii)
 
     def step(self, tau_right_nm: float, tau_left_nm: float, n_substeps: int = 1) -> None:
         """Advance ``n_substeps`` physics steps with the motor torques held (zero-order hold)."""
-        t1, t2, s1, s2 = self.saturate(tau_right_nm, tau_left_nm)
-        self.applied_torque_nm = (t1, t2)
-        self.saturated = (s1, s2)
-        self.in_contact = False
-        self.contact_impulse_ns = 0.0
-        skid = False
-        space, dt = self.space, self.dt
-        for _ in range(n_substeps):
-            space.step(dt)
-            skid = skid or self.skidding
-        self.skidding = skid
-        self.time_s += n_substeps * dt
-        body = self.body
-        w = body.angular_velocity
-        mid = body.angle + 0.5 * w * dt
-        vx, vy = body.velocity
-        self.v_m_per_s = vx * math.cos(mid) + vy * math.sin(mid)
-        self.w_rad_per_s = w
+        self.batch.step(tau_right_nm, tau_left_nm, n_substeps)
 
-    # ------------------------------------------------------------------------------------------
+    # plain-float views of robot 0
     @property
     def pose(self) -> tuple[float, float, float]:
         """True pose (x m, y m, theta rad), theta unwrapped (continuous)."""
-        x, y = self.body.position
-        return (x, y, self.body.angle)
+        x, y, th = self.batch.pose[0]
+        return (float(x), float(y), float(th))
+
+    time_s = property(lambda self: float(self.batch.time_s[0]))
+    v_m_per_s = property(lambda self: float(self.batch.v_m_per_s[0]))
+    w_rad_per_s = property(lambda self: float(self.batch.w_rad_per_s[0]))
+    wheel_angle_right_rad = property(lambda self: float(self.batch.wheel_angle_rad[0, 0]))
+    wheel_angle_left_rad = property(lambda self: float(self.batch.wheel_angle_rad[0, 1]))
+    skidding = property(lambda self: bool(self.batch.skidding[0]))
+    in_contact = property(lambda self: bool(self.batch.in_contact[0]))
+    contact_impulse_ns = property(lambda self: float(self.batch.contact_impulse_ns[0]))
+    lateral_slip_m_per_s = property(lambda self: float(self.batch.lateral_slip_m_per_s[0]))
+    traction_exceeds_friction = property(lambda self: bool(self.batch.traction_exceeds_friction[0]))
+    normal_loads_n = property(lambda self: tuple(map(float, self.batch.normal_loads_n[0])))
+    applied_torque_nm = property(lambda self: tuple(map(float, self.batch.applied_torque_nm[0])))
+    saturated = property(lambda self: tuple(map(bool, self.batch.saturated[0])))
 
     def state(self) -> PlantState:
         x, y, th = self.pose
@@ -257,20 +626,19 @@ class PymunkPlant:
 
     def wheel_rates(self) -> tuple[float, float]:
         """True wheel spin rates (right, left) in rad/s."""
-        la = self.params.half_track_m
-        v, w = self.v_m_per_s, self.w_rad_per_s
-        return (v + la * w) / self.radius_right_m, (v - la * w) / self.radius_left_m
+        w1, w2 = self.batch.wheel_rates()[0]
+        return float(w1), float(w2)
 
-    # ------------------------------------------------------------------------------------------
     def raycast(
         self, start: tuple[float, float], end: tuple[float, float]
     ) -> tuple[float, float, float] | None:
-        """First wall hit on the segment start -> end (world frame, m).
+        """First wall hit on the segment start -> end (world frame, m), by pymunk's own query.
 
         Returns ``(distance_m, normal_x, normal_y)`` (the wall's outward normal at the hit) or
-        ``None``. The robot's own body is never hit.
+        ``None``. The robot's own body is never hit. (The sonars use the batched
+        :meth:`~wmr_gym.world.WallBatch.raycast`, tested equal to this.)
         """
-        info = self.space.segment_query_first(start, end, 0.0, _WALLS_ONLY)
+        info = self.batch.space.segment_query_first(start, end, 0.0, _WALLS_ONLY)
         if info is None:
             return None
         dx, dy = end[0] - start[0], end[1] - start[1]
@@ -278,19 +646,11 @@ class PymunkPlant:
         return (info.alpha * math.hypot(dx, dy), n.x, n.y)
 
     def clearance(self, max_distance_m: float = 2.0) -> float:
-        """Gap (m) between the body and the nearest wall surface, at most ``max_distance_m``.
-
-        Measured from the body outline's four corners and four edge midpoints (0 when touching;
-        a wall corner poking between two sample points is seen late, by at most a few cm).
-        """
-        x, y, th = self.pose
-        c, s = math.cos(th), math.sin(th)
-        lb, la = self.params.half_length_m, self.params.half_track_m
+        """Gap (m) between the body's outline samples and the nearest wall, by pymunk's query."""
         best = max_distance_m
-        for bx, by in _OUTLINE_SAMPLES:
-            px, py = bx * lb, by * la
-            q = self.space.point_query_nearest(
-                (x + c * px - s * py, y + s * px + c * py), max_distance_m, _WALLS_ONLY
+        for px, py in self.batch.outline_points()[0]:
+            q = self.batch.space.point_query_nearest(
+                (float(px), float(py)), max_distance_m, _WALLS_ONLY
             )
             if q is not None and q.distance < best:
                 best = q.distance

@@ -1,13 +1,15 @@
-"""Top-down drawing of an env's state with pygame (imported only when rendering).
+"""Top-down drawing of a robot's :class:`Scene` with pygame (imported only when rendering).
 
 Draws walls, the robot body with its driven wheels and castors, sonar beams and echoes, the goal
-pose or the reference line, and the true (blue) and dead-reckoned (orange) trails.
+pose or the reference line (what the task's :class:`~wmr_gym.tasks.base.Overlay` says), and the
+true (blue) and dead-reckoned (orange) trails.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -22,6 +24,19 @@ TRUE_TRAIL = (40, 90, 220)
 EST_TRAIL = (240, 140, 30)
 BEAM = (200, 60, 60)
 GOAL = (30, 160, 60)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything drawn of one robot (made by :meth:`wmr_gym.envs.core.Sim.scene`)."""
+
+    world: Any
+    params: Any
+    pose: tuple[float, float, float]
+    trail_true: list[tuple[float, float]]
+    trail_est: list[tuple[float, float]]
+    sonars: tuple[tuple[Any, float, tuple[float, float] | None], ...]  # spec, range m, echo
+    overlay: Any  # wmr_gym.tasks.base.Overlay
 
 
 class Renderer:
@@ -47,38 +62,31 @@ class Renderer:
         self.surf = pygame.Surface((SIZE, SIZE))
         self._view: Any = None
 
-    def _fit(self, env) -> None:
-        xmin, ymin, xmax, ymax = env.world.bounds()
-        if env.world.name == "thesis_wall":  # an infinite wall: frame the action instead
-            xmin, xmax, ymin, ymax = -3.0, 8.0, -2.0, 12.0
-        goal = getattr(env, "goal", None)
-        if env.world.name == "open_floor" and goal is not None:  # frame start and goal
-            sx, sy = env.trail_true[0]
-            xmin, xmax = min(sx, goal[0]) - 3.0, max(sx, goal[0]) + 3.0
-            ymin, ymax = min(sy, goal[1]) - 3.0, max(sy, goal[1]) + 3.0
+    def _fit(self, scene: Scene) -> None:
+        xmin, ymin, xmax, ymax = scene.overlay.frame
         pad = 1.0
         span = max(xmax - xmin, ymax - ymin) + 2 * pad
-        self._view = (xmin - pad, ymin - pad, SIZE / span, env.world)
+        self._view = (xmin - pad, ymin - pad, SIZE / span, scene.overlay.frame)
 
     def _px(self, x: float, y: float) -> tuple[int, int]:
         x0, y0, k, _ = self._view
         return int((x - x0) * k), int(SIZE - (y - y0) * k)
 
-    def draw(self, env):
+    def draw(self, scene: Scene):
         pg = self.pg
-        if self._view is None or self._view[3] is not env.world:
-            self._fit(env)
+        if self._view is None or self._view[3] != scene.overlay.frame:
+            self._fit(scene)
         k = self._view[2]
         s = self.surf
         s.fill(BG)
-        thick = max(2, int(env.world.wall_thickness_m * k))
-        for a, b in env.world.walls:
+        thick = max(2, int(scene.world.wall_thickness_m * k))
+        for a, b in scene.world.walls:
             pg.draw.line(s, WALL, self._px(*a), self._px(*b), thick)
-        self._task_overlay(env)
-        for trail, col in ((env.trail_est, EST_TRAIL), (env.trail_true, TRUE_TRAIL)):
+        self._task_overlay(scene)
+        for trail, col in ((scene.trail_est, EST_TRAIL), (scene.trail_true, TRUE_TRAIL)):
             if len(trail) > 1:
                 pg.draw.lines(s, col, False, [self._px(*p) for p in trail[-2000:]], 2)
-        self._robot(env)
+        self._robot(scene)
         if self.mode == "human":
             pg.event.pump()
             self.window.blit(s, (0, 0))
@@ -87,9 +95,9 @@ class Renderer:
             return None
         return np.transpose(np.array(pg.surfarray.pixels3d(s)), axes=(1, 0, 2)).copy()
 
-    def _task_overlay(self, env) -> None:
+    def _task_overlay(self, scene: Scene) -> None:
         pg = self.pg
-        goal = getattr(env, "goal", None)
+        goal = scene.overlay.goal
         if goal is not None:
             gx, gy, gth = goal
             pg.draw.circle(self.surf, GOAL, self._px(gx, gy), 6)
@@ -100,15 +108,14 @@ class Renderer:
                 self._px(gx + math.cos(gth), gy + math.sin(gth)),
                 3,
             )
-        tracker = getattr(env, "tracker", None)
-        if tracker is not None:  # the reference line the task measures against
-            pts = [tuple(p) for p in tracker.a] + [tuple(tracker.a[-1] + tracker.d[-1])]
-            pg.draw.lines(self.surf, GOAL, False, [self._px(*p) for p in pts], 1)
+        line = scene.overlay.polyline
+        if line:  # the reference line the task measures against
+            pg.draw.lines(self.surf, GOAL, False, [self._px(*p) for p in line], 1)
 
-    def _robot(self, env) -> None:
+    def _robot(self, scene: Scene) -> None:
         pg = self.pg
-        p = env.params
-        x, y, th = env.plant.pose
+        p = scene.params
+        x, y, th = scene.pose
         c, sn = math.cos(th), math.sin(th)
 
         def world(bx: float, by: float) -> tuple[int, int]:
@@ -132,10 +139,7 @@ class Renderer:
                 self.surf, WHEEL, world(cx * 0.9, cy), max(2, int(p.castor_radius_m * k * 2))
             )
         pg.draw.line(self.surf, (255, 255, 255), world(0, 0), world(lb, 0), 2)
-        sonars = env.sonars
-        if sonars is None:
-            return
-        for spec, rng_m, echo in zip(sonars.specs, sonars.ranges_m, sonars.echo, strict=True):
+        for spec, rng_m, echo in scene.sonars:
             a0 = spec.direction_rad
             origin = world(spec.x_m, spec.y_m)
             for off in (-spec.cone_half_angle_rad, spec.cone_half_angle_rad):

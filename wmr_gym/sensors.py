@@ -26,14 +26,16 @@ the tick increments with the radii the estimator believes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .kinematics import dead_reckoning_step
 from .params import RobotParams
+from .world import WallBatch
 
-__all__ = ["SonarSpec", "SonarArray", "Encoders", "wall_geometry_from_pair", "left_pair_specs"]
+__all__ = ["SonarSpec", "SonarBatch", "EncoderBatch", "wall_geometry_from_pair", "left_pair_specs"]
 
 
 @dataclass(frozen=True)
@@ -99,92 +101,140 @@ def left_pair_specs(
     )
 
 
-def wall_geometry_from_pair(
-    d_front_m: float, d_rear_m: float, spacing_m: float, half_track_m: float
-) -> tuple[float, float]:
+def wall_geometry_from_pair(d_front_m: Any, d_rear_m: Any, spacing_m: Any, half_track_m: Any):
     """(distance of the centre of mass to the wall surface in m, signed wall angle psi in rad).
 
     psi > 0 means the robot is heading into the wall (the front sonar reads less). See the module
-    docstring for the geometry.
+    docstring for the geometry. Floats in, floats out; arrays broadcast.
     """
-    s = max(-1.0, min(1.0, (d_rear_m - d_front_m) / spacing_m))
-    psi = math.asin(s)
-    dist = 0.5 * (d_front_m + d_rear_m) + half_track_m * math.cos(psi)
-    return dist, psi
+    if isinstance(d_front_m, np.ndarray) or isinstance(d_rear_m, np.ndarray):
+        psi = np.arcsin(np.clip((d_rear_m - d_front_m) / spacing_m, -1.0, 1.0))
+        return 0.5 * (d_front_m + d_rear_m) + half_track_m * np.cos(psi), psi
+    psi = math.asin(max(-1.0, min(1.0, (d_rear_m - d_front_m) / spacing_m)))
+    return 0.5 * (d_front_m + d_rear_m) + half_track_m * math.cos(psi), psi
 
 
-@dataclass
-class SonarArray:
-    """A set of sonars read against a plant's walls (``plant.raycast``)."""
+class SonarBatch:
+    """A set of K sonars on each of N robots, read against their worlds' walls.
 
-    specs: tuple[SonarSpec, ...]
-    ranges_m: np.ndarray = field(init=False)
-    echo: list[tuple[float, float] | None] = field(init=False)
-    _next_update_s: list[float] = field(init=False)
+    ``ranges_m`` (N, K) holds the current readings, ``echo`` (N, K, 2) the echo points in the
+    world (NaN where a sonar heard no echo). The rays of all sonars are cast at once with
+    :meth:`~wmr_gym.world.WallBatch.raycast`.
+    """
 
-    def __post_init__(self) -> None:
-        self._ray_offsets = [
-            np.linspace(-s.cone_half_angle_rad, s.cone_half_angle_rad, s.n_rays)
-            if s.n_rays > 1
-            else np.zeros(1)
-            for s in self.specs
-        ]
-        self.reset()
+    def __init__(self, specs: tuple[SonarSpec, ...], n: int) -> None:
+        self.specs = tuple(specs)
+        self.n = n
+        k = len(self.specs)
+        owner, angle, mx, my = [], [], [], []
+        for i, sp in enumerate(self.specs):
+            offs = (
+                np.linspace(-sp.cone_half_angle_rad, sp.cone_half_angle_rad, sp.n_rays)
+                if sp.n_rays > 1
+                else np.zeros(1)
+            )
+            owner += [i] * len(offs)
+            angle += list(sp.direction_rad + offs)
+            mx += [sp.x_m] * len(offs)
+            my += [sp.y_m] * len(offs)
+        self._owner = np.array(owner, dtype=int)
+        self._angle = np.array(angle)
+        self._mx, self._my = np.array(mx), np.array(my)
+        self._first = np.searchsorted(self._owner, np.arange(k))  # rays of sonar i are contiguous
+        col = lambda name: np.array([getattr(sp, name) for sp in self.specs], dtype=float)  # noqa: E731
+        self.max_range_m, self.min_range_m = col("max_range_m"), col("min_range_m")
+        self._cos_inc = np.cos(col("max_incidence_rad"))[self._owner]
+        self._ray_max = self.max_range_m[self._owner]
+        self.noise_std_m, self.period_s = col("noise_std_m"), col("update_period_s")
+        self.dropout_prob, self.random_prob = col("dropout_prob"), col("random_reading_prob")
+        self._noisy = bool(np.any(self.noise_std_m > 0))
+        self._dropouts = bool(np.any(self.dropout_prob > 0) or np.any(self.random_prob > 0))
+        self.ranges_m = np.tile(self.max_range_m, (n, 1))
+        self.echo = np.full((n, k, 2), np.nan)
+        self.next_update_s = np.zeros((n, k))
 
-    def reset(self) -> None:
-        self.ranges_m = np.array([s.max_range_m for s in self.specs], dtype=np.float64)
-        self.echo = [None] * len(self.specs)
-        self._next_update_s = [0.0] * len(self.specs)
+    def reset(self, i: int) -> None:
+        self.ranges_m[i] = self.max_range_m
+        self.echo[i] = np.nan
+        self.next_update_s[i] = 0.0
 
-    def true_range(self, plant, pose, i: int) -> tuple[float, tuple[float, float] | None]:
-        """Noise-free range of sonar ``i`` (m) and its echo point in the world, or max range."""
-        s = self.specs[i]
-        x, y, th = pose
-        c, sn = math.cos(th), math.sin(th)
-        ox, oy = x + c * s.x_m - sn * s.y_m, y + sn * s.x_m + c * s.y_m
-        best, point = s.max_range_m, None
-        cos_inc = math.cos(s.max_incidence_rad)
-        for off in self._ray_offsets[i]:
-            a = th + s.direction_rad + off
-            dx, dy = math.cos(a), math.sin(a)
-            hit = plant.raycast((ox, oy), (ox + dx * s.max_range_m, oy + dy * s.max_range_m))
-            if hit is None:
-                continue
-            dist, nx, ny = hit
-            if -(dx * nx + dy * ny) < cos_inc:  # too oblique: the echo goes elsewhere
-                continue
-            if dist < best:
-                best, point = dist, (ox + dx * dist, oy + dy * dist)
-        return best, point
+    def true_ranges(
+        self, poses: np.ndarray, walls: WallBatch, rows: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free ranges (M, K) in m (max range where no echo) and echo points (M, K, 2) of
+        the robots ``rows`` (indices, default all) at ``poses`` (M, 3)."""
+        x, y, th = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
+        c, s = np.cos(th), np.sin(th)
+        origin = np.stack([x + c * self._mx - s * self._my, y + s * self._mx + c * self._my], -1)
+        a = th + self._angle
+        direction = np.stack([np.cos(a), np.sin(a)], axis=-1)
+        dist, cos_inc = walls.raycast(origin, direction, self._ray_max, rows)
+        dist = np.where(cos_inc < self._cos_inc, np.inf, dist)  # too oblique: echo goes elsewhere
+        m, k = len(poses), len(self.specs)
+        ranges = np.empty((m, k))
+        echo = np.full((m, k, 2), np.nan)
+        bounds = list(self._first) + [len(self._owner)]
+        at = np.arange(m)
+        for i in range(k):
+            d = dist[:, bounds[i] : bounds[i + 1]]
+            j = np.argmin(d, axis=1)
+            best = d[at, j]
+            heard = np.isfinite(best)
+            ranges[:, i] = np.where(heard, best, self.max_range_m[i])
+            ray = bounds[i] + j
+            pts = origin[at, ray] + np.where(heard, best, 0.0)[:, None] * direction[at, ray]
+            echo[:, i] = np.where(heard[:, None], pts, np.nan)
+        return ranges, echo
 
-    def update(self, plant, pose, time_s: float, rng: np.random.Generator) -> np.ndarray:
-        """Read every sonar whose update is due; returns all current ranges (m)."""
-        for i, s in enumerate(self.specs):
-            if time_s + 1e-9 < self._next_update_s[i]:
-                continue
-            self._next_update_s[i] = time_s + s.update_period_s
-            r, point = self.true_range(plant, pose, i)
-            if s.noise_std_m > 0:
-                r += s.noise_std_m * rng.standard_normal()
-            if s.dropout_prob > 0 and rng.random() < s.dropout_prob:
-                r, point = s.max_range_m, None
-            elif s.random_reading_prob > 0 and rng.random() < s.random_reading_prob:
-                r = rng.uniform(s.min_range_m, s.max_range_m)
-            self.ranges_m[i] = min(max(r, s.min_range_m), s.max_range_m)
-            self.echo[i] = point
+    def update(
+        self,
+        time_s: np.ndarray,
+        poses: np.ndarray,
+        walls: WallBatch,
+        rng: np.random.Generator,
+        rows: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Read every sonar whose update is due (of the robots in ``rows``, a mask, default all),
+        with noise, dropouts and random readings drawn from ``rng``; returns all ranges (N, K)."""
+        due = time_s[:, None] + 1e-9 >= self.next_update_s
+        if rows is not None:
+            due &= rows[:, None]
+        idx = np.flatnonzero(due.any(axis=1))
+        if len(idx) == 0:
+            return self.ranges_m
+        due = due[idx]
+        self.next_update_s[idx] = np.where(
+            due, time_s[idx, None] + self.period_s, self.next_update_s[idx]
+        )
+        r, echo = self.true_ranges(poses[idx], walls, None if len(idx) == self.n else idx)
+        shape = r.shape
+        if self._noisy:
+            r = r + self.noise_std_m * rng.standard_normal(shape)
+        if self._dropouts:
+            u = rng.random((3,) + shape)
+            drop = u[0] < self.dropout_prob
+            rand = ~drop & (u[1] < self.random_prob)
+            r = np.where(drop, self.max_range_m, r)
+            echo = np.where(drop[..., None], np.nan, echo)
+            r = np.where(rand, self.min_range_m + u[2] * (self.max_range_m - self.min_range_m), r)
+        r = np.clip(r, self.min_range_m, self.max_range_m)
+        self.ranges_m[idx] = np.where(due, r, self.ranges_m[idx])
+        self.echo[idx] = np.where(due[..., None], echo, self.echo[idx])
         return self.ranges_m
 
 
-class Encoders:
-    """Quantised wheel encoders feeding a dead-reckoning estimate (4-1..4-3).
+class EncoderBatch:
+    """Quantised wheel encoders feeding a dead-reckoning estimate (4-1..4-3), for N robots.
 
     ``radius_right_m`` / ``radius_left_m`` are the radii the *estimator* believes (nominal by
-    default: a plant radius mismatch then goes unseen, SPEC 6).
+    default: a plant radius mismatch then goes unseen, SPEC 6). ``pose`` (N, 3) is the estimate,
+    ``counts`` (N, 2: right, left) the tick counters, ``rates`` (N, 2) the last tick rates.
     """
 
     def __init__(
         self,
         params: RobotParams,
+        n: int,
         counts_per_rev: int = 2048,
         radius_right_m: float | None = None,
         radius_left_m: float | None = None,
@@ -194,40 +244,39 @@ class Encoders:
                 f"encoder counts_per_rev must be a positive integer, got {counts_per_rev!r}"
             )
         self.params = params
+        self.n = n
         self.counts_per_rev = int(counts_per_rev)
         self.rad_per_count = 2 * math.pi / self.counts_per_rev
-        self.radius_right_m = radius_right_m
-        self.radius_left_m = radius_left_m
-        self.reset((0.0, 0.0, 0.0), 0.0, 0.0)
+        self.radius_right_m = params.wheel_radius_m if radius_right_m is None else radius_right_m
+        self.radius_left_m = params.wheel_radius_m if radius_left_m is None else radius_left_m
+        self.pose: np.ndarray = np.zeros((n, 3))
+        self.counts: np.ndarray = np.zeros((n, 2), dtype=np.int64)
+        self.rates: np.ndarray = np.zeros((n, 2))
 
-    def reset(
-        self, pose: tuple[float, float, float], angle_right: float, angle_left: float
-    ) -> None:
-        self.pose = (float(pose[0]), float(pose[1]), float(pose[2]))
-        self.counts = (self._count(angle_right), self._count(angle_left))
-        self.rates = (0.0, 0.0)
+    def reset(self, i: int, pose: Any, wheel_angles_rad: Any = (0.0, 0.0)) -> None:
+        self.pose[i] = pose
+        self.counts[i] = np.floor(np.asarray(wheel_angles_rad) / self.rad_per_count)
+        self.rates[i] = 0.0
 
-    def _count(self, angle: float) -> int:
-        return math.floor(angle / self.rad_per_count)
-
-    def update(
-        self, angle_right: float, angle_left: float, dt: float
-    ) -> tuple[float, float, float]:
-        """Read the wheel angles (rad), integrate the tick increments; returns the pose estimate."""
-        c1, c2 = self._count(angle_right), self._count(angle_left)
-        d1 = (c1 - self.counts[0]) * self.rad_per_count
-        d2 = (c2 - self.counts[1]) * self.rad_per_count
-        self.counts = (c1, c2)
-        self.rates = (d1 / dt, d2 / dt)
-        self.pose = dead_reckoning_step(
-            self.pose, d1, d2, self.params, self.radius_right_m, self.radius_left_m
+    def update(self, wheel_angles_rad: np.ndarray, dt: float) -> np.ndarray:
+        """Read the wheel angles (N, 2, rad), integrate the tick increments; returns the pose
+        estimates (N, 3)."""
+        c = np.floor(wheel_angles_rad / self.rad_per_count).astype(np.int64)
+        d = (c - self.counts) * self.rad_per_count
+        self.counts = c
+        self.rates = d / dt
+        x, y, th = dead_reckoning_step(
+            (self.pose[:, 0], self.pose[:, 1], self.pose[:, 2]),
+            d[:, 0],
+            d[:, 1],
+            self.params,
+            self.radius_right_m,
+            self.radius_left_m,
         )
+        self.pose = np.stack([x, y, th], axis=-1)
         return self.pose
 
-    def body_rates(self) -> tuple[float, float]:
-        """(v m/s, w rad/s) from the last tick increments (what the robot can sense)."""
-        p = self.params
-        r1 = p.wheel_radius_m if self.radius_right_m is None else self.radius_right_m
-        r2 = p.wheel_radius_m if self.radius_left_m is None else self.radius_left_m
-        s1, s2 = r1 * self.rates[0], r2 * self.rates[1]
-        return 0.5 * (s1 + s2), (s1 - s2) / (2 * p.half_track_m)
+    def body_rates(self) -> tuple[np.ndarray, np.ndarray]:
+        """(v m/s, w rad/s), each (N,), from the last tick increments (what the robot senses)."""
+        s1, s2 = self.radius_right_m * self.rates[:, 0], self.radius_left_m * self.rates[:, 1]
+        return 0.5 * (s1 + s2), (s1 - s2) / (2 * self.params.half_track_m)

@@ -241,3 +241,190 @@ def offset_polyline(
         t = ((p2[0] - p1[0]) * u2[1] - (p2[1] - p1[1]) * u2[0]) / den
         out.append(tuple(p1 + t * u1))
     return tuple((float(x), float(y)) for x, y in out)
+
+
+class WallBatch:
+    """The walls of N worlds as padded NumPy arrays, for batched ray casts and clearances.
+
+    World ``i``'s walls occupy rows ``[i, :n_i]`` of ``a`` and ``b`` (segment end points, m, in
+    that world's own frame); padding rows are masked out. Each wall is a capsule of radius
+    ``wall_thickness_m / 2`` around its segment, exactly as the pymunk plant's ``Segment`` shapes
+    are, so these queries see the same surfaces the contact solver does (tested against pymunk's
+    ``segment_query_first`` and ``point_query_nearest``).
+    """
+
+    def __init__(self, n: int, max_walls: int = 8) -> None:
+        self.n = n
+        self._alloc(max_walls)
+
+    def _alloc(self, s: int) -> None:
+        self.a = np.zeros((self.n, s, 2))
+        self.b = np.ones((self.n, s, 2))
+        self.valid = np.zeros((self.n, s), dtype=bool)
+        self.radius = np.full((self.n, 1), 0.1)
+        self._derive()
+
+    def _derive(self) -> None:
+        d = self.b - self.a
+        length = np.linalg.norm(d, axis=-1)
+        self.length = np.where(self.valid, length, 1.0)
+        self.u = d / self.length[..., None]  # unit direction
+        self._ax, self._ay = self.a[..., 0].copy(), self.a[..., 1].copy()
+        self._bx, self._by = self.b[..., 0].copy(), self.b[..., 1].copy()
+        self._ux, self._uy = self.u[..., 0].copy(), self.u[..., 1].copy()
+
+    def set(self, i: int, world: World | None) -> None:
+        """Row ``i`` becomes ``world``'s walls (``None``: no walls)."""
+        walls = () if world is None else world.walls
+        if len(walls) > self.a.shape[1]:
+            old = (self.a, self.b, self.valid, self.radius)
+            self._alloc(len(walls))
+            k = old[0].shape[1]
+            self.a[:, :k], self.b[:, :k], self.valid[:, :k], self.radius[:] = old
+        self.valid[i] = False
+        self.a[i] = 0.0
+        self.b[i] = 1.0
+        for k, (p, q) in enumerate(walls):
+            self.a[i, k], self.b[i, k] = p, q
+            self.valid[i, k] = True
+        if world is not None:
+            self.radius[i] = 0.5 * world.wall_thickness_m
+        self._derive()
+
+    def raycast(
+        self,
+        origin: np.ndarray,
+        direction: np.ndarray,
+        max_range_m: float | np.ndarray,
+        rows: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """First wall surface hit by each ray.
+
+        ``origin``, ``direction`` (unit): shape (M, R, 2), in each world's frame, for the worlds
+        ``rows`` (indices, default all N). Returns the distance (M, R) (``inf`` where nothing is
+        hit within ``max_range_m``) and the cosine of the incidence angle at the hit,
+        ``-direction . normal`` (M, R), with ``normal`` the surface's outward unit normal there.
+        """
+        sel = slice(None) if rows is None else rows
+        ox, oy = origin[..., 0:1], origin[..., 1:2]  # (M, R, 1)
+        dx, dy = direction[..., 0:1], direction[..., 1:2]
+        ax, ay = self._ax[sel, None], self._ay[sel, None]  # (M, 1, S)
+        ux, uy = self._ux[sel, None], self._uy[sel, None]
+        bx, by = self._bx[sel, None], self._by[sel, None]
+        length, valid = self.length[sel, None], self.valid[sel, None]
+        r = self.radius[sel, :, None]
+        rx, ry = ox - ax, oy - ay
+        h = rx * -uy + ry * ux  # signed height of the origin over the segment line
+        dn = dx * -uy + dy * ux
+        side = np.where(h >= 0, 1.0, -1.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (side * r - h) / dn  # to the face on the origin's side
+            along = rx * ux + ry * uy + t * (dx * ux + dy * uy)
+            ok = (side * dn < 0) & (t >= 0) & (along >= 0) & (along <= length)
+            best = np.where(ok, t, np.inf)
+            cos_inc = -side * dn
+            for cx, cy in ((rx, ry), (ox - bx, oy - by)):
+                # end cap: |c + t d|^2 = r^2, smallest root >= 0; there -d.n = -(c.d + t) / r
+                bq = cx * dx + cy * dy
+                disc = bq * bq - (cx * cx + cy * cy - r * r)
+                t = -bq - np.sqrt(disc)
+                closer = (disc >= 0) & (t >= 0) & (t < best)
+                best = np.where(closer, t, best)
+                cos_inc = np.where(closer, -(bq + t) / r, cos_inc)
+        best = np.where(valid, best, np.inf)
+        k = np.argmin(best, axis=-1)[..., None]
+        dist = np.take_along_axis(best, k, axis=-1)[..., 0]
+        cos_inc = np.take_along_axis(cos_inc, k, axis=-1)[..., 0]
+        return np.where(dist <= max_range_m, dist, np.inf), cos_inc
+
+    def clearance(self, points: np.ndarray, max_distance_m: float) -> np.ndarray:
+        """Smallest gap (m) between points (N, P, 2) and any wall surface of their world, in
+        [0, ``max_distance_m``]; shape (N,)."""
+        rx = points[..., 0:1] - self._ax[:, None]  # (N, P, S)
+        ry = points[..., 1:2] - self._ay[:, None]
+        ux, uy = self._ux[:, None], self._uy[:, None]
+        t = np.clip(rx * ux + ry * uy, 0.0, self.length[:, None])
+        ex, ey = rx - t * ux, ry - t * uy
+        gap = np.sqrt(ex * ex + ey * ey) - self.radius[:, :, None]
+        gap = np.where(self.valid[:, None], gap, np.inf)
+        return np.clip(gap.min(axis=(1, 2)), 0.0, max_distance_m)
+
+
+class TrackerBatch:
+    """:class:`PathTracker` for N robots, each along its own polyline (padded arrays).
+
+    Same arithmetic as :class:`PathTracker`, row by row: arc length of the nearest point
+    (continuous through corners, growing lap after lap on closed paths), the current segment's
+    direction and the signed offset to the right of the travel direction.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self._rows = np.arange(n)
+        self._alloc(8)
+        self._seg = np.concatenate([self.a, self.d, self.length[..., None]], axis=-1)
+        self.index = np.zeros(n, dtype=int)
+        self.laps = np.zeros(n, dtype=int)
+        self.nseg = np.ones(n, dtype=int)
+        self.closed = np.zeros(n, dtype=bool)
+        self.polylines: list[tuple[Point, ...]] = [() for _ in range(n)]
+
+    def _alloc(self, s: int) -> None:
+        self.a = np.zeros((self.n, s, 2))
+        self.d = np.ones((self.n, s, 2))
+        self.length = np.ones((self.n, s))
+        self.cum = np.zeros((self.n, s + 1))
+        self.total = np.ones(self.n)
+
+    def set(self, i: int, vertices: tuple[Point, ...], closed: bool, x: float, y: float) -> None:
+        """Row ``i`` follows ``vertices``, starting on the segment nearest to (x, y)."""
+        single = PathTracker(vertices, closed)
+        m = single.n
+        if m > self.a.shape[1]:
+            old = (self.a, self.d, self.length, self.cum, self.total)
+            k = old[0].shape[1]
+            self._alloc(m)
+            self.a[:, :k], self.d[:, :k], self.length[:, :k] = old[0], old[1], old[2]
+            self.cum[:, : k + 1], self.total[:] = old[3], old[4]
+        self.a[i], self.d[i], self.length[i], self.cum[i] = 0.0, 1.0, 1.0, 0.0
+        self.a[i, :m], self.d[i, :m], self.length[i, :m] = single.a, single.d, single.length
+        self.cum[i, : m + 1] = single.cum
+        self.total[i] = single.cum[-1]
+        self.nseg[i], self.closed[i] = m, closed
+        self._seg = np.concatenate([self.a, self.d, self.length[..., None]], axis=-1)
+        single.locate(x, y)
+        self.index[i], self.laps[i] = single.index, 0
+        self.polylines[i] = tuple(vertices)
+
+    def _project(self, i: np.ndarray, x: np.ndarray, y: np.ndarray):
+        seg = self._seg[self._rows, i]  # (N, 5): ax, ay, dx, dy, length
+        ax, ay, dx, dy, length = seg[:, 0], seg[:, 1], seg[:, 2], seg[:, 3], seg[:, 4]
+        t = np.clip(((x - ax) * dx + (y - ay) * dy) / (length**2), 0.0, 1.0)
+        ex, ey = x - (ax + t * dx), y - (ay + t * dy)
+        return t, ex * ex + ey * ey, seg
+
+    def update(
+        self, x: np.ndarray, y: np.ndarray, commit: bool | np.ndarray = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(arc length m, segment direction rad, signed offset m), each (N,).
+
+        The move to the next segment is kept for the rows in ``commit`` (all, none, or a mask);
+        ``commit=False`` only looks."""
+        i = self.index
+        j = np.where(self.closed, (i + 1) % self.nseg, np.minimum(i + 1, self.nseg - 1))
+        ti, di, seg_i = self._project(i, x, y)
+        tj, dj, seg_j = self._project(j, x, y)
+        move = (j != i) & (dj < di) & (tj > 0.0)
+        laps = self.laps + (move & self.closed & (j == 0))
+        i = np.where(move, j, i)
+        if commit is True:
+            self.laps, self.index = laps, i
+        elif commit is not False:
+            self.laps = np.where(commit, laps, self.laps)
+            self.index = np.where(commit, i, self.index)
+        t = np.where(move, tj, ti)
+        seg = np.where(move[:, None], seg_j, seg_i)
+        ax, ay, dx, dy, length = seg[:, 0], seg[:, 1], seg[:, 2], seg[:, 3], seg[:, 4]
+        s = laps * self.total + self.cum[self._rows, i] + t * length
+        right = (dy * (x - ax) - dx * (y - ay)) / length
+        return s, np.arctan2(dy, dx), right

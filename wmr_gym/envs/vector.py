@@ -1,0 +1,283 @@
+"""Native vector envs: N robots stepped together, on the same task code as the single env.
+
+``gym.make_vec("WMRWallFollow-v0", num_envs=256, vectorization_mode="vector_entry_point")``
+(or ``"WMRPointToPose-v0"``) returns a :class:`WMRVectorEnv`: a
+``gymnasium.vector.VectorEnv`` whose N sub-envs live in one pymunk ``Space``
+(:class:`~wmr_gym.plant.BatchPlant`), with dynamics, sensors, rewards and resets computed for
+all of them at once in NumPy. It follows Gymnasium 1.x's conventions:
+
+* ``single_observation_space`` / ``single_action_space`` are the single env's spaces;
+  ``observation_space`` / ``action_space`` their batched forms;
+* **next-step autoreset** (``metadata["autoreset_mode"] = AutoresetMode.NEXT_STEP``, as the
+  built-in vector envs): when sub-env i ends at step t, step t + 1 ignores its action and returns
+  its first observation of a new episode, reward 0, ``terminated = truncated = False``;
+* ``info`` is a dict of arrays over the sub-envs, each key ``k`` with a boolean mask ``_k``
+  (nested for ``reward_terms``); reset-only entries (``randomization``, ``params``, the task's
+  ``case`` ...) appear, masked, for the sub-envs that were reset;
+* ``reset(seed=s)`` seeds sub-env i's episode generator with ``s + i``, so sub-env i's first
+  episode is exactly ``gym.make(id).reset(seed=s + i)``'s (rooms, starts, goals, randomisation);
+  per-step sensor noise comes from the vector env's own ``np_random`` (seeded with ``s``), so a
+  sonar task's observations and its later episodes differ from the single env's;
+* episodes are truncated after ``max_episode_steps`` (from the registration, 600);
+* ``render()`` (``render_mode="rgb_array"``) returns a tuple of one frame per sub-env.
+
+Every option of ``gym.make`` is accepted, with the same validation. ``reset(options=...)``
+takes the single env's reset options, applied to every sub-env reset, plus ``reset_mask`` (a
+bool array: reset only those sub-envs).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ..tasks.base import Episode, Task
+from ..tasks.point_to_pose import PointToPoseTask
+from ..tasks.wall_follow import WallFollowTask
+from .base import resolve_task, split_options
+from .core import DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, Sim
+
+__all__ = ["WMRVectorEnv", "WMRWallFollowVectorEnv", "WMRPointToPoseVectorEnv", "vector_info"]
+
+
+def vector_info(arrays: dict[str, Any], n: int, mask: np.ndarray | None = None) -> dict[str, Any]:
+    """Gymnasium's vector ``info`` layout: each entry with its ``_key`` mask (all True unless
+    ``mask`` is given); nested dicts get their own masks."""
+    full = np.ones(n, dtype=bool) if mask is None else mask
+    out: dict[str, Any] = {}
+    for key, val in arrays.items():
+        if isinstance(val, dict):
+            out[key] = vector_info(val, n, mask)
+        else:
+            out[key] = val
+        out[f"_{key}"] = full.copy()
+    return out
+
+
+def _stack_rows(rows: dict[int, dict[str, Any]], n: int) -> dict[str, Any]:
+    """Per-sub-env dicts (only some sub-envs) -> arrays over all sub-envs with masks."""
+    out: dict[str, Any] = {}
+    keys: list[str] = []
+    for d in rows.values():
+        keys += [k for k in d if k not in keys]
+    for key in keys:
+        present = {i: d[key] for i, d in rows.items() if key in d}
+        mask = np.zeros(n, dtype=bool)
+        mask[list(present)] = True
+        first = next(iter(present.values()))
+        if isinstance(first, dict):
+            out[key] = _stack_rows(present, n)
+        else:
+            if isinstance(first, np.ndarray):
+                arr = np.zeros((n, *first.shape), dtype=first.dtype)
+            elif isinstance(first, (bool, np.bool_)):
+                arr = np.zeros(n, dtype=bool)
+            elif isinstance(first, (int, float, np.number)):
+                arr = np.zeros(n, dtype=type(first))
+            else:
+                arr = np.full(n, None, dtype=object)
+            for i, v in present.items():
+                arr[i] = v
+            out[key] = arr
+        out[f"_{key}"] = mask
+    return out
+
+
+class WMRVectorEnv(VectorEnv):
+    """N robots on one task (see the module docstring). ``task``: a
+    :class:`~wmr_gym.tasks.base.Task` subclass or ``"module:Class"`` (default: the subclass's
+    ``task_class``); the other keyword arguments are the single env's options."""
+
+    metadata: dict[str, Any] = {
+        "render_modes": ["rgb_array"],
+        "render_fps": int(round(1.0 / DEFAULT_CONTROL_DT)),
+        "physics_dt": DEFAULT_PHYSICS_DT,
+        "control_dt": DEFAULT_CONTROL_DT,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+    task_class: ClassVar[type[Task] | None] = None
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = 600,
+        render_mode: str | None = None,
+        *,
+        task: type[Task] | str | None = None,
+        **options: Any,
+    ) -> None:
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, (int, np.integer))
+            or num_envs < 1
+        ):
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, (int, np.integer))
+            or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        if task is None and self.task_class is None:
+            raise ValueError("WMRVectorEnv needs a task (a Task subclass or 'module:Class')")
+        task_cls = resolve_task(task if task is not None else self.task_class)  # type: ignore[arg-type]
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.render_mode = render_mode
+        common, own = split_options(options)
+        self.config = cfg = EnvConfig.from_options(**common)
+        self.task = task_cls(self.num_envs, **own)
+        self.sim = Sim(self.task, cfg, record_trails=render_mode is not None)
+        self.metadata = {
+            **type(self).metadata,
+            "render_fps": int(round(1.0 / cfg.control_dt)),
+            "physics_dt": cfg.physics_dt,
+            "control_dt": cfg.control_dt,
+        }
+        self.single_observation_space = self.task.layout.space()
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs: list[np.random.Generator] | None = None
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
+        self._prev_done = np.zeros(self.num_envs, dtype=bool)
+        self._renderer: Any = None
+
+    # --- read-only views ------------------------------------------------------------------------
+    physics_dt = property(lambda self: self.config.physics_dt)
+    control_dt = property(lambda self: self.config.control_dt)
+    torque_limit_nm = property(lambda self: self.config.torque_limit_nm)
+    observation_layout = property(lambda self: self.task.layout)
+
+    # --- Gymnasium API --------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ):
+        n = self.num_envs
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != n:
+                raise ValueError(f"reset: {len(seed)} seeds for {n} sub-envs")
+            seeds: list[int | None] = list(seed)
+            super().reset(seed=seeds[0])
+        else:
+            super().reset(seed=seed)
+            seeds = [None if seed is None else int(seed) + i for i in range(n)]
+        if seed is not None or self._rngs is None:
+            # a None seed draws fresh entropy, as gym.Env.reset(seed=None) does the first time
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        opts = dict(options or {})
+        mask = opts.pop("reset_mask", None)
+        if mask is None:
+            rows = np.ones(n, dtype=bool)
+        else:
+            rows = np.asarray(mask)
+            if rows.dtype != bool or rows.shape != (n,):
+                raise ValueError(
+                    f"reset option reset_mask must be a bool array of shape ({n},), got {mask!r}"
+                )
+        extras = self._reset_rows(rows, opts or None)
+        self._elapsed[rows] = 0
+        self._prev_done[rows] = False
+        info = self._info(None, None)
+        info.update(_stack_rows(extras, n))
+        return self.task.observe(self.sim), info
+
+    def _reset_rows(self, rows: np.ndarray, options: dict[str, Any] | None) -> dict[int, dict]:
+        assert self._rngs is not None
+        sim = self.sim
+        extras: dict[int, dict] = {}
+        for i in np.flatnonzero(rows):
+            ep: Episode = sim.reset_robot(int(i), self._rngs[i], options)
+            extras[int(i)] = sim.reset_info(int(i), ep)
+        sim.read_sonars(self.np_random, rows)
+        return extras
+
+    def step(self, actions):
+        if self._rngs is None:
+            raise RuntimeError("WMRVectorEnv: call reset() before step()")
+        sim = self.sim
+        a, clipped = sim.check_actions(actions)
+        res = sim.step(a, self.np_random)
+        self._elapsed += 1
+        reward = np.asarray(res.reward, dtype=np.float64).copy()
+        terminated = res.terminated.copy()
+        if self.max_episode_steps is None:
+            truncated = np.zeros(self.num_envs, dtype=bool)
+        else:
+            truncated = self._elapsed >= self.max_episode_steps
+        success = res.success.copy()
+        terms = {k: v.copy() for k, v in res.terms.items()}
+        extras: dict[int, dict] = {}
+        done_prev = self._prev_done
+        if done_prev.any():  # next-step autoreset
+            extras = self._reset_rows(done_prev, None)
+            self._elapsed[done_prev] = 0
+            reward[done_prev] = 0.0
+            terminated[done_prev] = False
+            truncated[done_prev] = False
+            success[done_prev] = False
+            for v in terms.values():
+                v[done_prev] = 0.0
+        self._prev_done = terminated | truncated
+        info = self._info(terms, success)
+        info["action_clipped"] = clipped
+        info["_action_clipped"] = np.ones(self.num_envs, dtype=bool)
+        if extras:
+            info.update(_stack_rows(extras, self.num_envs))
+        return self.task.observe(sim), reward, terminated, truncated, info
+
+    def _info(self, terms: dict[str, np.ndarray] | None, success: np.ndarray | None):
+        n = self.num_envs
+        arrays: dict[str, Any] = self.sim.info_arrays()
+        arrays["reward_terms"] = terms if terms is not None else {}
+        arrays["is_success"] = success if success is not None else np.zeros(n, dtype=bool)
+        return vector_info(arrays, n)
+
+    # --- rendering ------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            from gymnasium import logger
+
+            logger.warn("render() called without a render_mode; pass render_mode to make_vec")
+            return None
+        if self._rngs is None:
+            raise RuntimeError("WMRVectorEnv: call reset() before render()")
+        if self._renderer is None:
+            from ..rendering import Renderer
+
+            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
+        return tuple(self._renderer.draw(self.sim.scene(i)) for i in range(self.num_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+class WMRWallFollowVectorEnv(WMRVectorEnv):
+    """``WMRWallFollow-v0`` for N robots (see :class:`~wmr_gym.envs.wall_follow.WMRWallFollowEnv`)."""
+
+    task_class = WallFollowTask
+
+
+class WMRPointToPoseVectorEnv(WMRVectorEnv):
+    """``WMRPointToPose-v0`` for N robots (see :class:`~wmr_gym.envs.point_to_pose.WMRPointToPoseEnv`)."""
+
+    task_class = PointToPoseTask

@@ -1,0 +1,215 @@
+"""The task interface: what makes an episode, what the robot observes, how it is rewarded.
+
+A task is written once, on arrays over N robots: the single env runs it with N = 1, the vector
+env (:mod:`wmr_gym.envs.vector`) with N sub-envs. It reads the simulation through a
+:class:`~wmr_gym.envs.core.Sim` (the plant, the encoders, the sonars, the last actions) and keeps
+its own per-robot state in arrays of length N. Adding a task is one module with a
+:class:`Task` subclass plus one :func:`wmr_gym.register_task` line (``docs/adding_a_task.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
+
+import numpy as np
+from gymnasium import spaces
+
+from ..params import RobotParams
+from ..sensors import SonarSpec
+from ..world import World
+
+if TYPE_CHECKING:
+    from ..envs.core import Sim
+
+__all__ = ["ObsField", "ObsLayout", "Episode", "StepResult", "Overlay", "Task", "finite_option"]
+
+
+def finite_option(name: str, value: Any, low: float | None = None, high: float | None = None):
+    """``value`` as a float, or a ``ValueError`` naming option ``name`` and the allowed range."""
+    if isinstance(value, bool):
+        raise ValueError(f"option {name} must be a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"option {name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or (low is not None and v < low) or (high is not None and v > high):
+        rng = f" in [{low}, {high}]" if low is not None or high is not None else ""
+        raise ValueError(f"option {name} must be finite{rng}, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class ObsField:
+    """One entry of an observation vector."""
+
+    name: str
+    description: str
+    low: float
+    high: float
+    unit: str = "-"
+
+
+class ObsLayout:
+    """A named observation layout: index <-> name, with units and bounds.
+
+    ``layout["speed"]`` is the index of the field named ``speed``; ``layout.low`` and
+    ``layout.high`` the bounds (float32); :meth:`table` the Markdown table of the docstrings.
+    """
+
+    def __init__(self, fields: tuple[ObsField, ...]) -> None:
+        self.fields = tuple(fields)
+        self.names = tuple(f.name for f in self.fields)
+        if len(set(self.names)) != len(self.names):
+            raise ValueError(f"ObsLayout: duplicate field names in {self.names}")
+        self._index = {n: i for i, n in enumerate(self.names)}
+        self.low = np.array([f.low for f in self.fields], dtype=np.float32)
+        self.high = np.array([f.high for f in self.fields], dtype=np.float32)
+
+    def __len__(self) -> int:
+        return len(self.fields)
+
+    def __getitem__(self, name: str) -> int:
+        try:
+            return self._index[name]
+        except KeyError:
+            raise KeyError(f"no observation named {name!r}; known: {list(self.names)}") from None
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(self.low, self.high, dtype=np.float32)
+
+    def table(self) -> str:
+        def num(x: float) -> str:
+            for v, s in ((math.pi, "pi"), (math.pi / 2, "pi/2")):
+                if abs(abs(x) - v) < 1e-6:
+                    return ("-" if x < 0 else "") + s
+            return f"{x:g}"
+
+        rows = ["| Num | Name | Observation | Min | Max | Unit |", "|---|---|---|---|---|---|"]
+        for i, f in enumerate(self.fields):
+            rows.append(
+                f"| {i} | `{f.name}` | {f.description} | {num(f.low)} | {num(f.high)} | {f.unit} |"
+            )
+        return "\n".join(rows)
+
+
+@dataclass
+class Episode:
+    """What one reset draws: the world, the start pose (x m, y m, theta rad), an optional load
+    (kg) replacing the env's, task data (e.g. the goal), and what goes into the reset ``info``."""
+
+    world: World
+    start: tuple[float, float, float]
+    load_kg: float | None = None
+    data: dict[str, Any] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class StepResult(NamedTuple):
+    """Rewards (N,), named reward terms (each (N,)), termination and success flags (N,)."""
+
+    reward: np.ndarray
+    terms: dict[str, np.ndarray]
+    terminated: np.ndarray
+    success: np.ndarray
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """What the renderer draws for a task: a goal pose, a reference polyline, the view."""
+
+    frame: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax (m)
+    goal: tuple[float, float, float] | None = None
+    polyline: tuple[tuple[float, float], ...] | None = None
+
+
+class Task(ABC):
+    """A task for N robots at once. Subclasses set the class attributes and implement the
+    abstract methods; per-robot state lives in arrays of length ``self.n``."""
+
+    #: the observation layout (names, units, bounds)
+    layout: ClassVar[ObsLayout]
+    #: the weight of every reward term, by name (data: the docstring and ``info`` read it)
+    REWARD_WEIGHTS: ClassVar[Mapping[str, float]]
+    #: names accepted in ``reset(options=...)``
+    reset_option_names: ClassVar[frozenset[str]] = frozenset({"case", "start_pose"})
+    #: the thesis's (or the task's) named starting cases, for ``reset(options={"case": ...})``
+    cases: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
+    #: keys of ``info`` that hold the task's true errors, for benchmarks: final position error
+    #: (m), final heading error (rad), and an error to report as RMS over the episode (or None)
+    metric_keys: ClassVar[tuple[str, str, str | None]] = ("", "", None)
+
+    def __init__(self, n: int) -> None:
+        self.n = int(n)
+        self.reward_weights: dict[str, float] = dict(self.REWARD_WEIGHTS)
+
+    # --- episode --------------------------------------------------------------------------------
+    def sonar_specs(self, params: RobotParams) -> tuple[SonarSpec, ...]:
+        """The sonars this task's robot carries (none by default)."""
+        return ()
+
+    def check_reset_options(self, options: dict[str, Any] | None) -> dict[str, Any]:
+        if options is None:
+            return {}
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {options!r}")
+        unknown = set(options) - self.reset_option_names
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {sorted(unknown)}; known: {sorted(self.reset_option_names)}"
+            )
+        case = options.get("case")
+        if case is not None and case not in self.cases:
+            raise ValueError(f"reset option case must be one of {sorted(self.cases)}, got {case!r}")
+        return options
+
+    @abstractmethod
+    def draw_episode(self, i: int, rng: np.random.Generator, options: dict[str, Any]) -> Episode:
+        """Draw robot ``i``'s next episode from ``rng`` (options already checked)."""
+
+    @abstractmethod
+    def begin(self, i: int, episode: Episode, sim: Sim) -> None:
+        """Set robot ``i``'s task state once the plant holds the episode's start."""
+
+    # --- every control step ---------------------------------------------------------------------
+    @abstractmethod
+    def observe(self, sim: Sim) -> np.ndarray:
+        """Observations (N, len(layout)), float32, inside the layout's bounds."""
+
+    @abstractmethod
+    def evaluate(self, sim: Sim) -> StepResult:
+        """Rewards, terms, termination and success after a control step (updates task state)."""
+
+    def info(self, sim: Sim) -> dict[str, np.ndarray]:
+        """Task-specific ``info`` entries (true errors), arrays of length N."""
+        return {}
+
+    @abstractmethod
+    def overlay(self, i: int, sim: Sim) -> Overlay:
+        """What the renderer shows for robot ``i``."""
+
+    # --- helpers --------------------------------------------------------------------------------
+    def observation(self, columns: list[Any]) -> np.ndarray:
+        """The columns (each (N,) or a scalar) in layout order, as float32 (N, D) clipped to
+        the layout's bounds."""
+        if len(columns) != len(self.layout):
+            raise ValueError(
+                f"{type(self).__name__}: {len(columns)} columns, layout has {len(self.layout)}"
+            )
+        out = np.empty((self.n, len(columns)), dtype=np.float32)
+        for j, c in enumerate(columns):
+            out[:, j] = c
+        np.maximum(out, self.layout.low, out=out)
+        return np.minimum(out, self.layout.high, out=out)
+
+    @staticmethod
+    def pose_option(name: str, value: Any, bound: float | None = None) -> tuple[float, ...]:
+        if not hasattr(value, "__len__") or len(value) != 3:
+            raise ValueError(f"reset option {name} must be (x, y, theta), got {value!r}")
+        lo, hi = (None, None) if bound is None else (-bound, bound)
+        return tuple(finite_option(name, v, lo, hi) for v in value[:2]) + (
+            finite_option(name, value[2]),
+        )

@@ -1,0 +1,203 @@
+"""Point to pose: drive to a goal pose (x, y, theta) and stop there (thesis ch. 5-6)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..world import open_floor
+from .base import Episode, ObsField, ObsLayout, Overlay, StepResult, Task, finite_option
+
+if TYPE_CHECKING:
+    from ..envs.core import Sim
+
+__all__ = ["PointToPoseTask", "THESIS_CASES", "ARENA_HALF_SIZE_M"]
+
+#: The thesis's point-to-pose cases (SPEC 7).
+THESIS_CASES: dict[str, dict[str, Any]] = {
+    "thesis": {"start": (0.0, 0.0, 0.0), "goal": (1.5, 7.0, math.radians(90.0)), "load_kg": 0.0},
+    "thesis_load": {
+        "start": (0.0, 0.0, 0.0),
+        "goal": (1.5, 7.0, math.radians(90.0)),
+        "load_kg": 20.0,
+    },
+}
+
+ARENA_HALF_SIZE_M = 15.0
+
+
+def wrap_angle(a):
+    """Wrap to [-pi, pi) (floats or arrays)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class PointToPoseTask(Task):
+    """Reach a goal pose within ``position_tolerance_m`` and ``heading_tolerance_deg`` and stop
+    (|v| < 0.1 m/s, |w| < 0.2 rad/s); the robot knows its pose by dead reckoning only."""
+
+    layout = ObsLayout(
+        (
+            ObsField("goal_x_robot", "goal x in the robot frame (ahead)", -40, 40, "m"),
+            ObsField("goal_y_robot", "goal y in the robot frame (left)", -40, 40, "m"),
+            ObsField("cos_heading_error", "cos of the heading error (goal - estimate)", -1, 1),
+            ObsField("sin_heading_error", "sin of the heading error", -1, 1),
+            ObsField("goal_distance", "distance to the goal", 0, 60, "m"),
+            ObsField("speed", "speed v from the encoders", -40, 40, "m/s"),
+            ObsField("yaw_rate", "yaw rate w from the encoders", -40, 40, "rad/s"),
+            ObsField("x_est", "estimated x", -20, 20, "m"),
+            ObsField("y_est", "estimated y", -20, 20, "m"),
+            ObsField("cos_theta_est", "cos of the estimated heading", -1, 1),
+            ObsField("sin_theta_est", "sin of the estimated heading", -1, 1),
+            ObsField("goal_x", "goal x", -20, 20, "m"),
+            ObsField("goal_y", "goal y", -20, 20, "m"),
+            ObsField("goal_theta", "goal heading", -math.pi, math.pi, "rad"),
+            ObsField("last_action_left", "previous action, left", -1, 1),
+            ObsField("last_action_right", "previous action, right", -1, 1),
+        )
+    )
+    REWARD_WEIGHTS = {
+        "approach": 1.0,
+        "torque": 0.05,
+        "time": 0.1,
+        "collision": 10.0,
+        "success": 10.0,
+    }
+    reset_option_names = frozenset({"case", "start_pose", "goal_pose"})
+    cases = THESIS_CASES
+    metric_keys = ("position_error_m", "heading_error_rad", None)
+
+    def __init__(
+        self, n: int = 1, *, position_tolerance_m: float = 0.15, heading_tolerance_deg: float = 10.0
+    ) -> None:
+        super().__init__(n)
+        self.position_tolerance_m = finite_option(
+            "position_tolerance_m", position_tolerance_m, 1e-3, 5.0
+        )
+        self.heading_tolerance_rad = math.radians(
+            finite_option("heading_tolerance_deg", heading_tolerance_deg, 0.01, 180.0)
+        )
+        self.goal = np.zeros((n, 3))
+        self.phi_prev = np.zeros(n)
+        self.case: list[str | None] = [None] * n
+
+    # --- episode --------------------------------------------------------------------------------
+    def draw_episode(self, i: int, rng: np.random.Generator, options: dict[str, Any]) -> Episode:
+        case = options.get("case")
+        load = None
+        if case is not None:
+            start, goal = THESIS_CASES[case]["start"], THESIS_CASES[case]["goal"]
+            load = THESIS_CASES[case]["load_kg"]
+        else:
+            sx, sy = rng.uniform(-3.0, 3.0, size=2)
+            sth = rng.uniform(-math.pi, math.pi)
+            r, phi = rng.uniform(3.0, 8.0), rng.uniform(-math.pi, math.pi)
+            start = (float(sx), float(sy), float(sth))
+            goal = (
+                float(sx + r * math.cos(phi)),
+                float(sy + r * math.sin(phi)),
+                float(rng.uniform(-math.pi, math.pi)),
+            )
+        bound = ARENA_HALF_SIZE_M - 1
+        if "start_pose" in options:
+            start = self.pose_option("start_pose", options["start_pose"], bound)
+        if "goal_pose" in options:
+            goal = self.pose_option("goal_pose", options["goal_pose"], bound)
+        goal = tuple(float(g) for g in goal)
+        return Episode(
+            world=open_floor(ARENA_HALF_SIZE_M),
+            start=(float(start[0]), float(start[1]), float(start[2])),
+            load_kg=load,
+            data={"goal": goal, "case": case},
+            info={"case": case, "goal": np.array(goal)},
+        )
+
+    def begin(self, i: int, episode: Episode, sim: Sim) -> None:
+        self.goal[i] = episode.data["goal"]
+        self.case[i] = episode.data["case"]
+        d, eth = self.errors(sim)
+        self.phi_prev[i] = self.potential(d, eth, sim.plant.v_m_per_s)[i]
+
+    # --- every step -----------------------------------------------------------------------------
+    def errors(self, sim: Sim) -> tuple[np.ndarray, np.ndarray]:
+        """(position error m, heading error rad) from the true pose, each (N,)."""
+        pose = sim.plant.pose
+        g = self.goal
+        return (
+            np.hypot(g[:, 0] - pose[:, 0], g[:, 1] - pose[:, 1]),
+            wrap_angle(g[:, 2] - pose[:, 2]),
+        )
+
+    @staticmethod
+    def potential(d, eth, v):
+        """Shaping potential: distance, and within 2 m heading error and speed (m-equivalents)."""
+        near = np.clip(1.0 - d / 2.0, 0.0, 1.0)
+        return -(d + near * (0.5 * np.abs(eth) + 0.2 * np.abs(v)))
+
+    def observe(self, sim: Sim) -> np.ndarray:
+        est = sim.encoders.pose
+        x, y, th = est[:, 0], est[:, 1], est[:, 2]
+        g = self.goal
+        c, s = np.cos(th), np.sin(th)
+        dx, dy = g[:, 0] - x, g[:, 1] - y
+        eth = wrap_angle(g[:, 2] - th)
+        v, w = sim.encoders.body_rates()
+        a = sim.last_action
+        return self.observation(
+            [
+                c * dx + s * dy,
+                -s * dx + c * dy,
+                np.cos(eth),
+                np.sin(eth),
+                np.hypot(dx, dy),
+                v,
+                w,
+                x,
+                y,
+                c,
+                s,
+                g[:, 0],
+                g[:, 1],
+                wrap_angle(g[:, 2]),
+                a[:, 0],
+                a[:, 1],
+            ]
+        )
+
+    def evaluate(self, sim: Sim) -> StepResult:
+        dt = sim.config.control_dt
+        wt = self.reward_weights
+        d, eth = self.errors(sim)
+        plant = sim.plant
+        v, w = plant.v_m_per_s, plant.w_rad_per_s
+        a = sim.last_action
+        phi = self.potential(d, eth, v)
+        contact = plant.in_contact
+        success = (
+            (d < self.position_tolerance_m)
+            & (np.abs(eth) < self.heading_tolerance_rad)
+            & (np.abs(v) < 0.1)
+            & (np.abs(w) < 0.2)
+            & ~contact
+        )
+        terms = {
+            "approach": wt["approach"] * (phi - self.phi_prev),
+            "torque": -wt["torque"] * np.mean(a * a, axis=1) * dt,
+            "time": np.full(self.n, -wt["time"] * dt),
+            "collision": np.where(contact, -wt["collision"], 0.0),
+            "success": np.where(success, wt["success"], 0.0),
+        }
+        self.phi_prev = phi
+        reward = sum(terms.values())
+        return StepResult(reward, terms, success | contact, success)
+
+    def info(self, sim: Sim) -> dict[str, np.ndarray]:
+        d, eth = self.errors(sim)
+        return {"position_error_m": d, "heading_error_rad": eth, "goal": self.goal.copy()}
+
+    def overlay(self, i: int, sim: Sim) -> Overlay:
+        sx, sy = sim.trail_true[i][0] if sim.trail_true[i] else sim.plant.pose[i, :2]
+        gx, gy, gth = (float(g) for g in self.goal[i])
+        frame = (min(sx, gx) - 3.0, min(sy, gy) - 3.0, max(sx, gx) + 3.0, max(sy, gy) + 3.0)
+        return Overlay(frame=frame, goal=(gx, gy, gth))

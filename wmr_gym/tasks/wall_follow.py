@@ -1,0 +1,270 @@
+"""Wall following: keep a reference distance from the wall on the left and drive along it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..params import RobotParams
+from ..sensors import SonarSpec, left_pair_specs, wall_geometry_from_pair
+from ..world import (
+    PathTracker,
+    TrackerBatch,
+    World,
+    offset_polyline,
+    random_wall_follow_world,
+    thesis_wall,
+)
+from .base import Episode, ObsField, ObsLayout, Overlay, StepResult, Task, finite_option
+from .point_to_pose import wrap_angle
+
+if TYPE_CHECKING:
+    from ..envs.core import Sim
+
+__all__ = ["WallFollowTask", "THESIS_CASES"]
+
+#: The thesis's wall-following cases (SPEC 7): the wall's surface on x = -1, reference line x = 0
+#: (1 m from the wall) along +y. ``goal_y_m`` is where the thesis's goal pose lies on that line.
+THESIS_CASES: dict[str, dict[str, Any]] = {
+    "thesis_1": {"start": (1.5, 0.0, math.radians(90.0)), "goal_y_m": 5.0},
+    "thesis_2": {"start": (5.0, 0.0, 0.0), "goal_y_m": 2.0},
+}
+
+#: SonarSpec fields that the ``sonar`` option may set (the mounts belong to the task).
+SONAR_OPTION_FIELDS = frozenset(f.name for f in dataclasses.fields(SonarSpec)) - {
+    "x_m",
+    "y_m",
+    "direction_rad",
+    "name",
+}
+
+
+class WallFollowTask(Task):
+    """Follow the wall on the robot's left at a reference distance, for ``goal_progress_m``."""
+
+    layout = ObsLayout(
+        (
+            ObsField("sonar_left_front", "left-front sonar range", 0, 8, "m"),
+            ObsField("sonar_left_rear", "left-rear sonar range", 0, 8, "m"),
+            ObsField("sonar_front", "front sonar range", 0, 8, "m"),
+            ObsField(
+                "wall_distance_error", "wall distance error (estimate - reference)", -10, 10, "m"
+            ),
+            ObsField(
+                "wall_angle",
+                "signed wall angle psi (+: heading into the wall)",
+                -math.pi / 2,
+                math.pi / 2,
+                "rad",
+            ),
+            ObsField("wall_seen", "wall seen by both left sonars (1) or not (0)", 0, 1),
+            ObsField("speed", "speed v from the encoders", -40, 40, "m/s"),
+            ObsField("yaw_rate", "yaw rate w from the encoders", -40, 40, "rad/s"),
+            ObsField("last_action_left", "previous action, left", -1, 1),
+            ObsField("last_action_right", "previous action, right", -1, 1),
+            ObsField("reference_distance", "reference distance", 0, 5, "m"),
+        )
+    )
+    REWARD_WEIGHTS = {
+        "progress": 2.0,
+        "distance": 0.5,
+        "heading": 0.2,
+        "overspeed": 1.0,
+        "torque": 0.1,
+        "collision": 10.0,
+        "success": 10.0,
+    }
+    reset_option_names = frozenset({"case", "start_pose", "reference_distance_m"})
+    cases = THESIS_CASES
+    metric_keys = ("distance_error_m", "heading_error_rad", "distance_error_m")
+
+    def __init__(
+        self,
+        n: int = 1,
+        *,
+        reference_distance_m: float = 1.5,
+        target_speed_m_per_s: float = 1.0,
+        goal_progress_m: float = 12.0,
+        sonar_spacing_m: float = 1.2,
+        sonar: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(n)
+        # every sonar parameter (noise, dropouts, random readings, rays, ranges, incidence,
+        # update period) can be set for all three sonars; checked here, once
+        if sonar is not None and not isinstance(sonar, dict):
+            raise ValueError(f"option sonar must be a dict of SonarSpec fields, got {sonar!r}")
+        self.sonar_overrides = dict(sonar or {})
+        unknown = set(self.sonar_overrides) - SONAR_OPTION_FIELDS
+        if unknown:
+            raise ValueError(
+                f"option sonar has unknown key(s) {sorted(unknown)}; "
+                f"known: {sorted(SONAR_OPTION_FIELDS)}"
+            )
+        SonarSpec(0.0, 0.0, 0.0, **self.sonar_overrides)  # validates the values
+        self.default_reference_m = finite_option(
+            "reference_distance_m", reference_distance_m, 0.9, 5.0
+        )
+        self.target_speed = finite_option("target_speed_m_per_s", target_speed_m_per_s, 0.05, 10.0)
+        self.goal_progress_m = finite_option("goal_progress_m", goal_progress_m, 0.1, 1e4)
+        self.sonar_spacing_m = finite_option("sonar_spacing_m", sonar_spacing_m, 0.05, 1.6)
+        self.tracker = TrackerBatch(n)
+        self.reference_m = np.full(n, self.default_reference_m)
+        self.goal_y = np.full(n, np.nan)  # thesis cases: the goal's y on the reference line
+        self.s0 = np.zeros(n)
+        self.s_prev = np.zeros(n)
+        self.case: list[str | None] = [None] * n
+        # the true errors of the last step (info reports them), and which rows they are valid for
+        self._errors = (np.zeros(n), np.zeros(n), np.zeros(n))
+        self._fresh = np.zeros(n, dtype=bool)
+
+    def sonar_specs(self, params: RobotParams) -> tuple[SonarSpec, ...]:
+        front, rear = left_pair_specs(params, self.sonar_spacing_m, **self.sonar_overrides)
+        ahead = SonarSpec(params.half_length_m, 0.0, 0.0, name="front", **self.sonar_overrides)
+        return (front, rear, ahead)
+
+    # --- episode --------------------------------------------------------------------------------
+    def draw_episode(self, i: int, rng: np.random.Generator, options: dict[str, Any]) -> Episode:
+        reference = self.default_reference_m
+        case = options.get("case")
+        goal_y = math.nan
+        if case is not None:
+            world = thesis_wall()
+            start = THESIS_CASES[case]["start"]
+            goal_y = THESIS_CASES[case]["goal_y_m"]
+            reference = 1.0
+        else:
+            world = random_wall_follow_world(rng)
+            start = self._random_start(world, rng)
+        if "reference_distance_m" in options:
+            reference = finite_option(
+                "reference_distance_m", options["reference_distance_m"], 0.9, 5.0
+            )
+        if "start_pose" in options:
+            start = self.pose_option("start_pose", options["start_pose"])
+        return Episode(
+            world=world,
+            start=(float(start[0]), float(start[1]), float(start[2])),
+            data={"reference_m": reference, "goal_y": goal_y, "case": case},
+            info={"case": case, "reference_distance_m": reference},
+        )
+
+    def _random_start(self, world: World, rng: np.random.Generator) -> tuple[float, float, float]:
+        tr = PathTracker(world.follow_path, world.follow_closed)  # along the wall itself
+        usable = np.maximum(tr.length - 6.0, 0.0)
+        i = int(rng.choice(len(usable), p=usable / usable.sum()))
+        t = 3.0 + rng.uniform(0.0, usable[i])
+        (ax, ay), (dx, dy) = tr.a[i], tr.d[i] / tr.length[i]
+        # the wall is on the left: the robot stands to the right of the direction of travel
+        off = 0.5 * world.wall_thickness_m + self.default_reference_m + rng.uniform(-0.5, 0.5)
+        x, y = ax + t * dx + off * dy, ay + t * dy - off * dx
+        th = math.atan2(dy, dx) + rng.uniform(-1, 1) * math.radians(20)
+        return (float(x), float(y), float(th))
+
+    def begin(self, i: int, episode: Episode, sim: Sim) -> None:
+        world = episode.world
+        self.reference_m[i] = episode.data["reference_m"]
+        self.goal_y[i] = episode.data["goal_y"]
+        self.case[i] = episode.data["case"]
+        # the reference line: the followed wall moved inwards by the reference distance (plus
+        # half the wall's thickness: the path runs along the wall's centre line)
+        ref_line = offset_polyline(
+            world.follow_path,
+            world.follow_closed,
+            self.reference_m[i] + 0.5 * world.wall_thickness_m,
+        )
+        x, y = (float(c) for c in sim.plant.pose[i, :2])
+        self.tracker.set(i, ref_line, world.follow_closed, x, y)
+        row = np.arange(self.n) == i
+        s, _, _ = self.tracker.update(sim.plant.pose[:, 0], sim.plant.pose[:, 1], commit=row)
+        self.s0[i] = self.s_prev[i] = s[i]
+        self._fresh[i] = False  # the errors of the last step are not this episode's
+
+    # --- every step -----------------------------------------------------------------------------
+    def true_errors(
+        self, sim: Sim, commit: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(progress m, distance error m, heading error rad) against the reference line, (N,)
+        each. The reference line is the followed wall moved in by the reference distance; its
+        corners are where the robot should turn. Distance error is positive away from the wall."""
+        pose = sim.plant.pose
+        s, direction, right = self.tracker.update(pose[:, 0], pose[:, 1], commit)
+        return s - self.s0, right, wrap_angle(pose[:, 2] - direction)
+
+    def wall_estimate(self, sim: Sim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(distance error m, signed angle rad, seen) from the left pair of sonars, (N,) each."""
+        sonars = sim.sonars
+        assert sonars is not None  # the task's sonar_specs give three
+        r = sonars.ranges_m
+        seen = (r[:, 0] < sonars.max_range_m[0]) & (r[:, 1] < sonars.max_range_m[1])
+        d, psi = wall_geometry_from_pair(
+            r[:, 0], r[:, 1], self.sonar_spacing_m, sim.plant.params.half_track_m
+        )
+        return np.where(seen, d - self.reference_m, 0.0), np.where(seen, psi, 0.0), seen
+
+    def observe(self, sim: Sim) -> np.ndarray:
+        assert sim.sonars is not None
+        r = sim.sonars.ranges_m
+        e, psi, seen = self.wall_estimate(sim)
+        v, w = sim.encoders.body_rates()
+        a = sim.last_action
+        return self.observation(
+            [r[:, 0], r[:, 1], r[:, 2], e, psi, seen, v, w, a[:, 0], a[:, 1], self.reference_m]
+        )
+
+    def evaluate(self, sim: Sim) -> StepResult:
+        dt = sim.config.control_dt
+        wt = self.reward_weights
+        progress, e_d, e_th = self.true_errors(sim)
+        ds = progress - (self.s_prev - self.s0)
+        self.s_prev = progress + self.s0
+        plant = sim.plant
+        v = plant.v_m_per_s
+        a = sim.last_action
+        contact = plant.in_contact
+        # progress counts in full only on the reference line, fading to nothing 0.5 m off it
+        on_line = np.maximum(0.0, 1.0 - np.abs(e_d) / 0.5) * np.maximum(0.0, np.cos(e_th))
+        y = plant.pose[:, 1]
+        thesis = ~np.isnan(self.goal_y)
+        with np.errstate(invalid="ignore"):
+            reached = np.where(thesis, y >= self.goal_y, progress >= self.goal_progress_m)
+        success = reached & (np.abs(e_d) < 0.1) & (np.abs(e_th) < math.radians(5)) & ~contact
+        terms = {
+            "progress": wt["progress"] * np.minimum(ds, self.target_speed * dt) * on_line,
+            "distance": -wt["distance"] * np.abs(e_d) * dt,
+            "heading": -wt["heading"] * np.abs(e_th) * dt,
+            "overspeed": -wt["overspeed"] * np.maximum(0.0, v - 1.5 * self.target_speed) * dt,
+            "torque": -wt["torque"] * np.mean(a * a, axis=1) * dt,
+            "collision": np.where(contact, -wt["collision"], 0.0),
+            "success": np.where(success, wt["success"], 0.0),
+        }
+        self._errors = (progress, e_d, e_th)
+        self._fresh[:] = True
+        reward = sum(terms.values())
+        return StepResult(reward, terms, success | contact, success)
+
+    def info(self, sim: Sim) -> dict[str, np.ndarray]:
+        prog, e_d, e_th = self._errors
+        if not self._fresh.all():
+            p_prog, p_d, p_th = self.true_errors(sim, commit=False)
+            f = self._fresh
+            prog, e_d, e_th = (
+                np.where(f, prog, p_prog),
+                np.where(f, e_d, p_d),
+                np.where(f, e_th, p_th),
+            )
+        return {"progress_m": prog, "distance_error_m": e_d, "heading_error_rad": e_th}
+
+    def overlay(self, i: int, sim: Sim) -> Overlay:
+        world = sim.worlds[i]
+        assert world is not None
+        if self.case[i] is not None:  # an endless wall: frame the action instead
+            frame = (-3.0, -2.0, 8.0, 12.0)
+        else:
+            frame = world.bounds()
+        line = self.tracker.polylines[i]
+        if self.tracker.closed[i]:
+            line = line + line[:1]
+        return Overlay(frame=frame, polyline=line)
