@@ -51,13 +51,26 @@ def _literal(node: ast.AST) -> Any:
     return ast.literal_eval(node)
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool = False):
-    """SB3 vector env of ``n_envs`` copies, seeded ``seed, seed + 1, ...``, with Monitor."""
+#: ``--vec-env`` kinds: the native vector env (one process, N robots in one pymunk Space), or
+#: SB3's DummyVecEnv / SubprocVecEnv of single envs.
+VEC_ENV_KINDS = ("native", "dummy", "subproc")
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, kind: str = "native"):
+    """SB3 vector env of ``n_envs`` robots, seeded ``seed, seed + 1, ...``, with episode
+    statistics (Monitor / VecMonitor). ``kind`` is one of :data:`VEC_ENV_KINDS`."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     import wmr_gym  # noqa: F401  (registers the ids)
 
+    if kind not in VEC_ENV_KINDS:
+        raise ValueError(f"vec env kind must be one of {VEC_ENV_KINDS}, got {kind!r}")
+    if kind == "native":
+        from wmr_gym.sb3 import make_sb3_vec_env
+
+        return VecMonitor(make_sb3_vec_env(env_id, n_envs, seed, env_kwargs))
+    subproc = kind == "subproc"
     entry = env_id if ":" in env_id or not env_id.startswith("WMR") else f"wmr_gym:{env_id}"
     return sb3_make_vec_env(
         entry,

@@ -1,7 +1,7 @@
 """Train a PPO agent on a wmr_gym env (rl-zoo3 conventions, our own thin script).
 
     python -m agents.train --env WMRWallFollow-v0 --algo ppo [--n-timesteps N] [--seed S]
-        [--log-folder logs] [--vec-env dummy|subproc] [--trained-agent PATH]
+        [--log-folder logs] [--vec-env native|dummy|subproc] [--trained-agent PATH]
 
 Hyperparameters come from ``agents/hyperparams/<algo>.yml`` keyed by env id (rl-zoo3's format);
 the command line overrides ``n_timesteps`` and ``n_envs``. Each run writes, in
@@ -10,7 +10,9 @@ command-line arguments), ``command.txt``, TensorBoard logs, periodic checkpoints
 normalisation statistics, ``best_model.zip`` from the evaluation callback, and the final
 ``<env>.zip`` with ``<env>/vecnormalize.pkl``. Ctrl-C saves the model and the statistics
 before exiting. ``--trained-agent`` resumes from a saved model (its statistics are loaded from
-beside it). In-process vector envs are the default (``--vec-env subproc`` for worker processes).
+beside it). The envs' native vector env is the default (``--vec-env native``: N robots in one
+process and one pymunk Space); ``--vec-env dummy`` / ``subproc`` use SB3's vector envs of single
+envs (in process / in worker processes).
 The script prints the training throughput, timesteps/s from ``model.num_timesteps``.
 """
 
@@ -27,7 +29,13 @@ from typing import Any
 
 import yaml
 
-from .common import find_vecnormalize, load_hyperparams, make_vec_env, parse_literal
+from .common import (
+    VEC_ENV_KINDS,
+    find_vecnormalize,
+    load_hyperparams,
+    make_vec_env,
+    parse_literal,
+)
 
 PPO_KEYS = {
     "n_steps",
@@ -76,7 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("-f", "--log-folder", default="logs")
     ap.add_argument("-conf", "--conf-file", default=None, help="hyperparameter yml (default ours)")
-    ap.add_argument("--vec-env", choices=["dummy", "subproc"], default="dummy")
+    ap.add_argument(
+        "--vec-env",
+        choices=list(VEC_ENV_KINDS),
+        default="native",
+        help="native: the envs' own vector env (default, fastest); dummy/subproc: SB3's",
+    )
     ap.add_argument("-i", "--trained-agent", default=None, help="resume from this model .zip")
     ap.add_argument("--eval-freq", type=int, default=25_000, help="timesteps between evaluations")
     ap.add_argument("--eval-episodes", type=int, default=20)
@@ -169,8 +182,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     torch.set_num_threads(1)
 
-    venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, subproc=args.vec_env == "subproc")
-    eval_env = make_vec_env(args.env, 1, args.seed + 10_000, env_kwargs)
+    venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, kind=args.vec_env)
+    # the same wrapper chain as the training env (SB3 syncs the statistics along it)
+    eval_kind = "native" if args.vec_env == "native" else "dummy"
+    eval_env = make_vec_env(args.env, 1, args.seed + 10_000, env_kwargs, kind=eval_kind)
     if normalize:
         norm = normalize if isinstance(normalize, dict) else {}
         if args.trained_agent:

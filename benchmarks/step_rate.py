@@ -1,10 +1,15 @@
 """Steps per second of each wmr_gym env beside CartPole-v1, measured in the same run.
 
-    python -m benchmarks.step_rate [--steps 3000] [--rounds 5] [--json PATH]
+    python -m benchmarks.step_rate [--steps 3000] [--rounds 5] [--vector-n 1 16 64 256]
+        [--json PATH]
 
-Each round times ``--steps`` steps of every env (gym.make with its default wrappers, seeded
-random actions, resets included) in turn, so that a noisy shared machine slows all of them alike;
-the table reports the median over rounds and the ratio of each env's step time to CartPole's.
+Each round times ``--steps`` steps of every single env (gym.make with its default wrappers,
+seeded random actions at 0.3 of full torque, resets included) and ``--vector-steps`` steps of
+every native vector env (gym.make_vec(..., vectorization_mode="vector_entry_point"), with
+sensors, rewards and autoreset) at each N of ``--vector-n``, beside CartPole-v1's own native
+vector env at the same N, in turn, so that a noisy shared machine slows all of them alike. The
+tables report medians over rounds: single-env step time and its ratio to CartPole's, and vector
+env-steps/s (N sub-env steps per vector step) with the ratio of CartPole's to ours.
 """
 
 from __future__ import annotations
@@ -38,14 +43,37 @@ def time_steps(env_id: str, steps: int, seed: int = 0, **kwargs) -> float:
     return dt / steps
 
 
+def time_vector_steps(env_id: str, n: int, steps: int, seed: int = 0, **kwargs) -> float:
+    """Env-steps per second of the native vector env of ``n`` sub-envs over ``steps`` steps."""
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    venv.reset(seed=seed)
+    venv.action_space.seed(seed)
+    actions = [venv.action_space.sample() for _ in range(steps)]
+    if isinstance(venv.single_action_space, gym.spaces.Box):
+        actions = [0.3 * a for a in actions]
+    t0 = time.perf_counter()
+    for a in actions:
+        venv.step(a)
+    dt = time.perf_counter() - t0
+    venv.close()
+    return n * steps / dt
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--vector-n", type=int, nargs="*", default=[1, 16, 64, 256])
+    ap.add_argument("--vector-steps", type=int, default=100, help="vector steps per round")
     ap.add_argument("--json", type=str, default=None, help="write the results here")
     args = ap.parse_args(argv)
-    if args.steps < 1 or args.rounds < 1:
-        ap.error(f"--steps and --rounds must be >= 1, got {args.steps}, {args.rounds}")
+    if args.steps < 1 or args.rounds < 1 or args.vector_steps < 1:
+        ap.error(
+            f"--steps, --rounds and --vector-steps must be >= 1, got {args.steps}, "
+            f"{args.rounds}, {args.vector_steps}"
+        )
+    if any(n < 1 for n in args.vector_n):
+        ap.error(f"--vector-n must be positive, got {args.vector_n}")
     # (label, env id, kwargs): the defaults, and each env with a coarser physics step (2
     # sub-steps per control step instead of 5), the knob that trades accuracy for speed
     configs = [("CartPole-v1", "CartPole-v1", {})]
@@ -54,9 +82,14 @@ def main(argv: list[str] | None = None) -> dict:
         configs.append((f"{env_id} (physics_dt=0.025)", env_id, {"physics_dt": 0.025}))
     ids = [c[0] for c in configs]
     samples: dict[str, list[float]] = {i: [] for i in ids}
+    vec_ids = ["CartPole-v1", *wmr_gym.ENV_IDS]
+    vec: dict[tuple[str, int], list[float]] = {(e, n): [] for e in vec_ids for n in args.vector_n}
     for _ in range(args.rounds):
         for label, env_id, kw in configs:
             samples[label].append(time_steps(env_id, args.steps, **kw))
+        for n in args.vector_n:
+            for env_id in vec_ids:
+                vec[(env_id, n)].append(time_vector_steps(env_id, n, args.vector_steps))
     med = {i: statistics.median(v) for i, v in samples.items()}
     base = med["CartPole-v1"]
     print(
@@ -78,11 +111,33 @@ def main(argv: list[str] | None = None) -> dict:
             }
         )
         print(f"| {env_id} | {s * 1e6:.1f} | {1 / s:,.0f} | {s / base:.1f} |")
+    vrows = []
+    if args.vector_n:
+        print()
+        print(f"native vector envs, {args.vector_steps} vector steps per round:")
+        print("| env | N | median env-steps/s | CartPole's / ours |")
+        print("|---|---|---|---|")
+        for n in args.vector_n:
+            cart = statistics.median(vec[("CartPole-v1", n)])
+            for env_id in vec_ids:
+                rate = statistics.median(vec[(env_id, n)])
+                vrows.append(
+                    {
+                        "env": env_id,
+                        "num_envs": n,
+                        "median_env_steps_per_s": rate,
+                        "cartpole_over_ours": cart / rate,
+                        "rounds_env_steps_per_s": vec[(env_id, n)],
+                    }
+                )
+                print(f"| {env_id} | {n} | {rate:,.0f} | {cart / rate:.1f} |")
     out = {
         "machine": platform.platform(),
         "rounds": args.rounds,
         "steps": args.steps,
+        "vector_steps": args.vector_steps,
         "results": rows,
+        "vector_results": vrows,
     }
     if args.json:
         with open(args.json, "w") as f:

@@ -55,11 +55,15 @@ def test_thesis_benchmark_writes_table_figures_and_json(tmp_path):
 
 
 def test_step_rate_script_reports_ratio_to_cartpole(tmp_path, capsys):
-    out = step_rate.main(["--steps", "50", "--rounds", "1", "--json", str(tmp_path / "s.json")])
+    argv = ["--steps", "50", "--rounds", "1", "--vector-n", "1", "3", "--vector-steps", "5"]
+    out = step_rate.main([*argv, "--json", str(tmp_path / "s.json")])
     ids = [r["env"] for r in out["results"]]
     assert ids[0] == "CartPole-v1" and "WMRWallFollow-v0" in ids
     assert all(r["ratio_to_cartpole"] > 0 for r in out["results"])
     assert "x CartPole" in capsys.readouterr().out
+    vec = {(r["env"], r["num_envs"]) for r in out["vector_results"]}
+    assert vec == {(e, n) for e in ("CartPole-v1", *ids[1::2]) for n in (1, 3)}
+    assert json.loads((tmp_path / "s.json").read_text())["vector_results"]
 
 
 def test_console_script_dispatches():

@@ -10,7 +10,11 @@ all of them at once in NumPy. It follows Gymnasium 1.x's conventions:
   ``observation_space`` / ``action_space`` their batched forms;
 * **next-step autoreset** (``metadata["autoreset_mode"] = AutoresetMode.NEXT_STEP``, as the
   built-in vector envs): when sub-env i ends at step t, step t + 1 ignores its action and returns
-  its first observation of a new episode, reward 0, ``terminated = truncated = False``;
+  its first observation of a new episode, reward 0, ``terminated = truncated = False``.
+  ``autoreset_mode="SameStep"`` (``AutoresetMode.SAME_STEP``) resets a sub-env in the step
+  that ends it instead: that step returns the new episode's first observation, with the last
+  one in ``info["final_obs"]`` and that step's info in ``info["final_info"]`` (masked), as
+  Gymnasium specifies (the mode :mod:`wmr_gym.sb3`'s adapter uses, as SB3 expects);
 * ``info`` is a dict of arrays over the sub-envs, each key ``k`` with a boolean mask ``_k``
   (nested for ``reward_terms``); reset-only entries (``randomization``, ``params``, the task's
   ``case`` ...) appear, masked, for the sub-envs that were reset;
@@ -109,8 +113,20 @@ class WMRVectorEnv(VectorEnv):
         render_mode: str | None = None,
         *,
         task: type[Task] | str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **options: Any,
     ) -> None:
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            mode = None
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(
+                f"autoreset_mode must be 'NextStep' or 'SameStep' (AutoresetMode), "
+                f"got {autoreset_mode!r}"
+            )
+        assert mode is not None
+        self.autoreset_mode = mode
         if (
             isinstance(num_envs, bool)
             or not isinstance(num_envs, (int, np.integer))
@@ -145,6 +161,7 @@ class WMRVectorEnv(VectorEnv):
             "render_fps": int(round(1.0 / cfg.control_dt)),
             "physics_dt": cfg.physics_dt,
             "control_dt": cfg.control_dt,
+            "autoreset_mode": mode,
         }
         self.single_observation_space = self.task.layout.space()
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -220,30 +237,53 @@ class WMRVectorEnv(VectorEnv):
         success = res.success.copy()
         terms = {k: v.copy() for k, v in res.terms.items()}
         extras: dict[int, dict] = {}
-        done_prev = self._prev_done
-        if done_prev.any():  # next-step autoreset
-            extras = self._reset_rows(done_prev, None)
-            self._elapsed[done_prev] = 0
-            reward[done_prev] = 0.0
-            terminated[done_prev] = False
-            truncated[done_prev] = False
-            success[done_prev] = False
-            for v in terms.values():
-                v[done_prev] = 0.0
-        self._prev_done = terminated | truncated
-        info = self._info(terms, success)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            done = terminated | truncated
+            final: dict[str, Any] | None = None
+            if done.any():
+                final_obs = self.task.observe(sim)
+                final = self._info(terms, success, done)
+                final["action_clipped"] = clipped
+                final["_action_clipped"] = done.copy()
+                extras = self._reset_rows(done, None)
+                self._elapsed[done] = 0
+            info = self._info(terms, success)
+            if final is not None:
+                obs_arr = np.full(self.num_envs, None, dtype=object)
+                for i in np.flatnonzero(done):
+                    obs_arr[i] = final_obs[i]
+                info["final_obs"], info["_final_obs"] = obs_arr, done.copy()
+                info["final_info"], info["_final_info"] = final, done.copy()
+        else:
+            done_prev = self._prev_done
+            if done_prev.any():  # next-step autoreset
+                extras = self._reset_rows(done_prev, None)
+                self._elapsed[done_prev] = 0
+                reward[done_prev] = 0.0
+                terminated[done_prev] = False
+                truncated[done_prev] = False
+                success[done_prev] = False
+                for v in terms.values():
+                    v[done_prev] = 0.0
+            self._prev_done = terminated | truncated
+            info = self._info(terms, success)
         info["action_clipped"] = clipped
         info["_action_clipped"] = np.ones(self.num_envs, dtype=bool)
         if extras:
             info.update(_stack_rows(extras, self.num_envs))
         return self.task.observe(sim), reward, terminated, truncated, info
 
-    def _info(self, terms: dict[str, np.ndarray] | None, success: np.ndarray | None):
+    def _info(
+        self,
+        terms: dict[str, np.ndarray] | None,
+        success: np.ndarray | None,
+        mask: np.ndarray | None = None,
+    ):
         n = self.num_envs
         arrays: dict[str, Any] = self.sim.info_arrays()
         arrays["reward_terms"] = terms if terms is not None else {}
         arrays["is_success"] = success if success is not None else np.zeros(n, dtype=bool)
-        return vector_info(arrays, n)
+        return vector_info(arrays, n, mask)
 
     # --- rendering ------------------------------------------------------------------------------
     def render(self):

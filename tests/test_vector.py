@@ -1,0 +1,262 @@
+import re
+import sys
+import types
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+
+import wmr_gym
+from wmr_gym.envs.vector import WMRVectorEnv
+
+IDS = list(wmr_gym.ENV_IDS)
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def make_vec(env_id, n, **kw):
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_make_vec_gives_the_native_vector_env(env_id):
+    venv = make_vec(env_id, 3)
+    assert isinstance(venv.unwrapped, WMRVectorEnv)
+    single = gym.make(env_id)
+    assert venv.single_observation_space == single.observation_space
+    assert venv.single_action_space == single.action_space
+    assert venv.observation_space.shape == (3, *single.observation_space.shape)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    obs, info = venv.reset(seed=0)
+    assert venv.observation_space.contains(obs)
+    assert info["_pose"].all() and info["pose"].shape == (3, 3)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sub_env_i_draws_the_episode_of_a_single_env_seeded_seed_plus_i(env_id):
+    n, seed = 4, 11
+    kw = {"domain_randomization": True}
+    venv = make_vec(env_id, n, **kw)
+    _, vinfo = venv.reset(seed=seed)
+    for i in range(n):
+        env = gym.make(env_id, **kw)
+        _, info = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(vinfo["pose"][i], info["pose"])
+        assert vinfo["randomization"]["radius_left_m"][i] == info["randomization"]["radius_left_m"]
+        assert (
+            vinfo["randomization"]["body_mass_scale"][i] == info["randomization"]["body_mass_scale"]
+        )
+        u, vu = env.unwrapped, venv.unwrapped
+        assert u.world == vu.sim.worlds[i]  # the same room (or arena)
+        if "goal" in info:
+            np.testing.assert_array_equal(vinfo["goal"][i], info["goal"])
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_actions_give_the_same_trajectories_as_single_envs(env_id):
+    n, seed, steps = 3, 5, 100
+    rng = np.random.default_rng(0)
+    # gentle torques that keep every robot clear of the walls: forward and back, turning
+    t = np.arange(steps) * 0.05
+    base = 0.15 * np.sin(2 * np.pi * t / 2.0)[:, None, None]
+    actions = (base + rng.normal(0, 0.05, (steps, n, 2))).astype(np.float32)
+    kw = {"domain_randomization": True}
+    venv = make_vec(env_id, n, **kw)
+    venv.reset(seed=seed)
+    vposes = []
+    for k in range(steps):
+        _, _, term, trunc, info = venv.step(actions[k])
+        assert not info["collision"].any() and not term.any() and not trunc.any()
+        vposes.append(info["pose"].copy())
+    for i in range(n):
+        env = gym.make(env_id, **kw)
+        env.reset(seed=seed + i)
+        for k in range(steps):
+            *_, info = env.step(actions[k, i])
+            assert np.max(np.abs(info["pose"] - vposes[k][i])) < 1e-6, (i, k)
+        assert np.hypot(*(info["pose"][:2] - vposes[0][i][:2])) > 0.05  # it moved
+
+
+def _crash_options(env_id):
+    # facing a wall from close by: full torque ends the episode by collision within steps
+    if env_id == "WMRWallFollow-v0":
+        return {"case": "thesis_1", "start_pose": (0.2, 0.0, np.pi)}
+    return {"start_pose": (12.5, 0.0, 0.0), "goal_pose": (0.0, 0.0, 0.0)}
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_next_step_autoreset_convention(env_id):
+    venv = make_vec(env_id, 2)
+    obs0, _ = venv.reset(seed=0, options=_crash_options(env_id))
+    full = np.ones((2, 2), dtype=np.float32)
+    for _ in range(40):
+        obs, rew, term, trunc, info = venv.step(full)
+        if term.any():
+            break
+    assert term.all() and info["collision"].all() and (rew < -5).all()
+    last = obs.copy()
+    obs, rew, term, trunc, info = venv.step(full)  # ignored: this step resets both
+    assert not term.any() and not trunc.any() and (rew == 0).all()
+    assert info["_randomization"].all()  # reset entries, masked for the sub-envs reset
+    assert not np.allclose(obs, last)
+    # the new episodes are drawn (not the crash options): they start away from walls
+    assert (info["cost"] < 1).all()
+
+
+def test_truncation_after_max_episode_steps_then_reset():
+    venv = make_vec("WMRPointToPose-v0", 2, max_episode_steps=3)
+    venv.reset(seed=0)
+    zero = np.zeros((2, 2), dtype=np.float32)
+    for _ in range(2):
+        *_, term, trunc, _ = venv.step(zero)
+        assert not trunc.any()
+    *_, term, trunc, info = venv.step(zero)
+    assert trunc.all() and not term.any()
+    _, rew, term, trunc, info = venv.step(zero)
+    assert not trunc.any() and (rew == 0).all() and info["_randomization"].all()
+    assert (info["time_s"] == 0).all()
+
+
+def test_same_step_autoreset_reports_final_observation():
+    env_id = "WMRWallFollow-v0"
+    venv = make_vec(env_id, 2, autoreset_mode="SameStep")
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    venv.reset(seed=0, options=_crash_options(env_id))
+    full = np.ones((2, 2), dtype=np.float32)
+    for _ in range(40):
+        obs, rew, term, trunc, info = venv.step(full)
+        if term.any():
+            break
+    assert term.all() and (rew < -5).all()
+    assert info["_final_obs"].all() and info["final_info"]["collision"].all()
+    assert not info["collision"].any()  # the returned state is the new episode's
+    final = np.stack(info["final_obs"])
+    assert not np.allclose(final, obs)
+
+
+def test_reset_mask_resets_only_those_sub_envs():
+    venv = make_vec("WMRPointToPose-v0", 3)
+    venv.reset(seed=0)
+    for _ in range(5):
+        venv.step(np.full((3, 2), 0.3, dtype=np.float32))
+    _, info = venv.reset(options={"reset_mask": np.array([False, True, False])})
+    assert info["time_s"].tolist() == [0.25, 0.0, 0.25]
+    assert info["_randomization"].tolist() == [False, True, False]
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": [1, 0]})
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"torque_limit_nm": 50.0}, "torque_limit_nm"),
+        ({"load_mass_kg": "heavy"}, "load_mass_kg"),
+        ({"control_dt": 0.033}, "control_dt"),
+        ({"num_envs": 0}, "num_envs"),
+        ({"autoreset_mode": "Disabled"}, "autoreset_mode"),
+    ],
+)
+def test_make_vec_validates_like_make(kwargs, match):
+    kw = dict(kwargs)
+    n = kw.pop("num_envs", 2)
+    with pytest.raises(ValueError, match=match):
+        make_vec("WMRPointToPose-v0", n, **kw)
+
+
+def test_unknown_option_is_a_type_error_as_for_make():
+    with pytest.raises(TypeError):
+        make_vec("WMRPointToPose-v0", 2, no_such_option=1)
+
+
+def test_actions_checked():
+    venv = make_vec("WMRPointToPose-v0", 2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    *_, info = venv.step(np.array([[2.0, 0.0], [0.5, 0.5]]))
+    assert info["action_clipped"].tolist() == [True, False]
+
+
+def test_render_rgb_array_one_frame_per_sub_env():
+    pytest.importorskip("pygame")
+    venv = make_vec("WMRWallFollow-v0", 2, render_mode="rgb_array")
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 2), dtype=np.float32))
+    frames = venv.render()
+    assert len(frames) == 2 and frames[0].shape == (640, 640, 3)
+    assert not np.array_equal(frames[0], frames[1])  # two different rooms
+
+
+def test_sb3_adapter_and_ppo_learn_a_few_steps():
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from wmr_gym.sb3 import make_sb3_vec_env
+
+    torch.set_num_threads(1)
+    venv = make_sb3_vec_env("WMRPointToPose-v0", 8, seed=0)
+    assert venv.get_attr("control_dt") == [0.05] * 8
+    assert venv.env_is_wrapped(gym.Wrapper) == [False] * 8
+    env = VecNormalize(VecMonitor(venv))
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=128, n_epochs=1, seed=0)
+    model.learn(2048)
+    assert model.num_timesteps == 2048
+    assert np.all(np.isfinite(env.obs_rms.mean)) and env.obs_rms.count > 2000
+
+
+def test_sb3_adapter_terminal_observation_and_seeding():
+    pytest.importorskip("stable_baselines3")
+    from wmr_gym.sb3 import make_sb3_vec_env
+
+    a = make_sb3_vec_env("WMRWallFollow-v0", 2, seed=3)
+    b = make_sb3_vec_env("WMRWallFollow-v0", 2, seed=3)
+    np.testing.assert_array_equal(a.reset(), b.reset())
+    a.set_options(_crash_options("WMRWallFollow-v0"))
+    obs = a.reset()
+    for _ in range(40):
+        obs, rew, done, infos = a.step(np.ones((2, 2), dtype=np.float32))
+        if done.any():
+            break
+    assert done.all()
+    for i in range(2):
+        assert infos[i]["collision"] is True and infos[i]["TimeLimit.truncated"] is False
+        assert infos[i]["terminal_observation"].shape == (11,)
+        assert not np.allclose(infos[i]["terminal_observation"], obs[i])
+
+
+def _load_docs_task():
+    text = (ROOT / "docs" / "adding_a_task.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    mod = types.ModuleType("corridor_example")
+    sys.modules["corridor_example"] = mod
+    exec(compile(code, "docs/adding_a_task.md", "exec"), mod.__dict__)
+    return mod
+
+
+def test_the_documented_third_task_is_one_module_and_one_line():
+    _load_docs_task()
+    env = gym.make("WMRCorridor-v0")
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.observation_layout["speed"] == 4
+    total = 0.0
+    lay = env.unwrapped.observation_layout
+    for _ in range(200):
+        # steer by the named observations: back to the centre line, heading along it
+        turn = 0.5 * (obs[lay["sin_theta_est"]] + 0.5 * obs[lay["y_est"]])
+        a = np.clip([0.2 + turn, 0.2 - turn], -1, 1).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        total += r
+        if term or trunc:
+            break
+    assert info["is_success"] and total > 5  # steered through the corridor
+    venv = make_vec("WMRCorridor-v0", 8, load_mass_kg=20.0)
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (8, 6)
+    venv.step(np.full((8, 2), 0.3, dtype=np.float32))
