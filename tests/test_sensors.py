@@ -148,3 +148,78 @@ def test_bad_sonar_spec_named():
         SonarSpec(0.0, 0.0, 0.0, min_range_m=5.0, max_range_m=1.0)
     with pytest.raises(ValueError, match="spacing_m"):
         left_pair_specs(P, 3.0)
+
+
+def test_plant_and_numpy_geometry_backends_agree():
+    """Sims of a few robots query pymunk, larger ones NumPy: both must read the same."""
+    from wmr_gym.plant import BatchPlant
+    from wmr_gym.world import l_room
+
+    worlds = [room(12.0, 10.0), l_room(14.0, 12.0, 6.0, 5.0)]
+    plant = BatchPlant(2, P)
+    walls = WallBatch(2)
+    rng = np.random.default_rng(4)
+    for i, w in enumerate(worlds):
+        plant.place(i, P, w, (4.0, 3.0, 0.2))
+        walls.set(i, w)
+    origin = np.stack([rng.uniform(0.5, 7.5, (2, 30)), rng.uniform(0.5, 6.5, (2, 30))], -1)
+    ang = rng.uniform(-math.pi, math.pi, (2, 30))
+    direction = np.stack([np.cos(ang), np.sin(ang)], -1)
+    reach = np.full(30, 8.0)
+    d1, c1 = plant.raycast(origin, direction, reach)
+    d2, c2 = walls.raycast(origin, direction, reach)
+    hit = np.isfinite(d2)
+    np.testing.assert_array_equal(np.isfinite(d1), hit)
+    np.testing.assert_allclose(d1[hit], d2[hit], atol=1e-9)
+    np.testing.assert_allclose(c1[hit], c2[hit], atol=1e-9)
+    pts = plant.outline_points()
+    np.testing.assert_allclose(plant.clearance(pts, 2.0), walls.clearance(pts, 2.0), atol=1e-9)
+
+
+def test_bounded_clearance_equals_the_full_query():
+    from wmr_gym.plant import BatchPlant
+    from wmr_gym.world import l_room
+
+    worlds = [room(12.0, 10.0), l_room(14.0, 12.0, 6.0, 5.0), room(20.0, 15.0)]
+    plant = BatchPlant(3, P)
+    walls = WallBatch(3)
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        for i, w in enumerate(worlds):
+            x0, y0, x1, y1 = w.bounds()
+            pose = (
+                rng.uniform(x0 + 0.9, x0 + 6),
+                rng.uniform(y0 + 0.9, y0 + 6),
+                rng.uniform(-3, 3),
+            )
+            plant.place(i, P, w, pose)
+            walls.set(i, w)
+        full = walls.clearance(plant.outline_points(), 0.3)
+        for geometry in (plant, walls):
+            np.testing.assert_allclose(plant.clearance_bounded(geometry, 0.3), full, atol=1e-9)
+
+
+@pytest.mark.parametrize("noise", [0.0, 1.0])
+def test_one_robot_sonar_path_equals_the_batched_one(noise):
+    """The single env reads its sonars on plain numbers; the vector env on arrays."""
+    from wmr_gym.plant import BatchPlant
+    from wmr_gym.world import l_room
+
+    specs = left_pair_specs(P, 1.2) + (SonarSpec(P.half_length_m, 0.0, 0.0, name="front"),)
+    if noise == 0.0:
+        specs = tuple(s.noiseless() for s in specs)
+    world = l_room(14.0, 12.0, 6.0, 5.0)
+    plant = BatchPlant(1, P)
+    walls = WallBatch(1)
+    walls.set(0, world)
+    one, many = SonarBatch(specs, 1), SonarBatch(specs, 1)
+    rng_pose = np.random.default_rng(7)
+    r1, r2 = np.random.default_rng(1), np.random.default_rng(1)
+    for k in range(200):
+        pose = (rng_pose.uniform(1.0, 13.0), rng_pose.uniform(1.0, 6.0), rng_pose.uniform(-3, 3))
+        plant.place(0, P, world, pose)
+        t = np.array([0.05 * k])
+        a = one.update(t, plant.pose, plant, r1).copy()  # plant: the plain-number path
+        b = many.update(t, plant.pose, walls, r2).copy()  # WallBatch: the array path
+        np.testing.assert_allclose(a, b, atol=1e-9)
+        np.testing.assert_allclose(one.echo, many.echo, atol=1e-9)

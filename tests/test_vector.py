@@ -260,3 +260,20 @@ def test_the_documented_third_task_is_one_module_and_one_line():
     obs, _ = venv.reset(seed=0)
     assert obs.shape == (8, 6)
     venv.step(np.full((8, 2), 0.3, dtype=np.float32))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_single_env_info_is_the_vector_info_of_its_row(env_id):
+    from wmr_gym.envs.base import row_info
+
+    env = gym.make(env_id)
+    env.reset(seed=2)
+    for _ in range(30):
+        *_, info = env.step(np.array([0.4, -0.2], dtype=np.float32))
+    sim = env.unwrapped.sim
+    ref = row_info(sim.info_arrays(), 0)
+    mine = sim.info_row(0)
+    assert set(mine) == set(ref)
+    for key, val in ref.items():
+        np.testing.assert_array_equal(mine[key], val, err_msg=key)
+        assert type(mine[key]) is type(val), key

@@ -64,3 +64,48 @@ def test_worlds_validate_and_random_layouts_are_seeded():
     b = random_wall_follow_world(np.random.default_rng(3))
     assert a == b
     assert len({random_wall_follow_world(np.random.default_rng(s)).name for s in range(20)}) == 2
+
+
+def test_batched_tracker_equals_path_tracker_row_by_row():
+    from wmr_gym.world import PathTracker, TrackerBatch, l_room, offset_polyline, room
+
+    worlds = [room(12.0, 10.0), l_room(14.0, 12.0, 6.0, 5.0), room(15.0, 11.0)]
+    lines = [offset_polyline(w.follow_path, True, 1.6) for w in worlds]
+    batch = TrackerBatch(3)
+    singles = []
+    rng = np.random.default_rng(0)
+    for i, line in enumerate(lines):
+        x0, y0 = line[0]
+        batch.set(i, line, True, x0 + 0.1, y0 - 0.1)
+        tr = PathTracker(line, True)
+        tr.locate(x0 + 0.1, y0 - 0.1)
+        singles.append(tr)
+    # walk each robot around its reference line (two laps), with a little noise
+    for k in range(400):
+        xs, ys = [], []
+        for line in lines:
+            pts = np.array(line + line[:1])
+            seg = (k // 25) % len(line)
+            a, b = pts[seg], pts[seg + 1]
+            p = a + (k % 25) / 25 * (b - a) + rng.normal(0, 0.2, 2)
+            xs.append(p[0])
+            ys.append(p[1])
+        s, d, r = batch.update(np.array(xs), np.array(ys))
+        for i, tr in enumerate(singles):
+            ref = tr.update(xs[i], ys[i])
+            assert (s[i], d[i], r[i]) == pytest.approx(ref, abs=1e-9)
+    assert batch.laps.max() >= 1  # went round
+
+
+def test_single_robot_tracker_peek_does_not_move_it():
+    from wmr_gym.world import TrackerBatch, offset_polyline, room
+
+    line = offset_polyline(room(12.0, 10.0).follow_path, True, 1.6)
+    tr = TrackerBatch(1)
+    tr.set(0, line, True, *line[0])
+    corner = np.array([line[1][0] + 0.3]), np.array([line[1][1] - 0.3])
+    before = tr.index.copy()
+    tr.update(*corner, commit=False)
+    assert tr.index.tolist() == before.tolist()
+    tr.update(*corner)
+    assert tr.index.tolist() != before.tolist()

@@ -406,6 +406,12 @@ def forward_dynamics(
     nl = _null(params, st, r1, r2, weights)
     if isinstance(v, np.ndarray):
         return _forward_batched(params, st, nl, v, w, tau_right, tau_left, r1, r2, weights)
+    return _forward_scalar(params, st, nl, v, w, tau_right, tau_left, r1, r2, weights)
+
+
+def _forward_generic(params, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
+    """:func:`forward_dynamics` by three calls of :func:`_solve` (the reference the fused
+    scalar and batched paths are tested against)."""
     c0 = _solve(params, st, nl, v, w, 0.0, 0.0, r1, r2, weights)
     dv = _solve(params, st, nl, v, w, 1.0, 0.0, r1, r2, weights, homogeneous=True)
     dw = _solve(params, st, nl, v, w, 0.0, 1.0, r1, r2, weights, homogeneous=True)
@@ -419,6 +425,74 @@ def forward_dynamics(
         [f0 + fv * vdot + fw * wdot for f0, fv, fw in zip(c0, dv, dw, strict=True)]
     )
     return vdot, wdot, sol
+
+
+def _forward_scalar(p, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
+    """:func:`forward_dynamics` on plain floats: :func:`_solve` at rest acceleration and its two
+    unit responses written out in one body, the terms that vanish in the responses dropped
+    (tested equal to :func:`_forward_generic`). The plant calls this every physics sub-step."""
+    la, h, beta = p.half_track_m, p.com_height_m, p.gear_ratio
+    kd, xr = p.coulomb_friction_coeff + p.rolling_friction_coeff, p.rolling_friction_coeff
+    cy, le = p.castor_y_offset_m, p.castor_x_offset_m
+    m, iz = p.total_mass_kg, p.yaw_inertia_kg_m2
+    mw, xv = p.wheel_mass_kg, p.viscous_friction_kg_per_s
+    wt, wf = weights
+    s1, s2, u3x, u3y, u4x, u4y, m3, m4 = st.s1, st.s2, st.u3x, st.u3y, st.u4x, st.u4y, st.m3, st.m4
+    et1, et2, e1x, e2x, ey, den = nl
+    k1, k2 = kd * r1 * s1, kd * r2 * s2
+    i1, i2 = 0.5 * mw * r1 * r1, 0.5 * mw * r2 * r2
+
+    def project(t1, t2, f1x, f2x, fy, n1, n2, n3, n4):
+        num = wt * (t1 * et1 + t2 * et2) + wf * (
+            f1x * e1x + f2x * e2x + 2 * fy * ey - n1 - n2 + n3 + n4
+        )
+        c = num / den
+        return (
+            t1 - c * et1,
+            t2 - c * et2,
+            f1x - c * e1x,
+            f2x - c * e2x,
+            fy - c * ey,
+            n1 + c,
+            n2 + c,
+            n3 - c,
+            n4 - c,
+        )
+
+    # at rest acceleration: weight, centripetal and viscous terms only
+    q, vw = 0.25 * p.weight_n, v * w
+    d21 = -h * m * vw / la
+    n1, n2, n3, n4 = q - 0.5 * d21, q + 0.5 * d21, q, q
+    fy = 0.5 * (m * vw + xr * (u3y * n3 + u4y * n4))
+    sx = xr * (u3x * n3 + u4x * n4)
+    dx = xr * (m3 * n3 + m4 * n4) / la
+    f1x, f2x = 0.5 * (sx + dx), 0.5 * (sx - dx)
+    t1 = (0.5 * xv * r1 * r1 * st.w1 + r1 * f1x + k1 * n1) / beta
+    t2 = (0.5 * xv * r2 * r2 * st.w2 + r2 * f2x + k2 * n2) / beta
+    c0 = project(t1, t2, f1x, f2x, fy, n1, n2, n3, n4)
+    # unit v': load moves to the rear castor (pitch) and across (roll, through l_c)
+    d34 = -h * m / le
+    d21 = -cy * d34 / la
+    n1, n2, n3, n4 = -0.5 * d21, 0.5 * d21, 0.5 * d34, -0.5 * d34
+    fy = 0.5 * xr * (u3y * n3 + u4y * n4)
+    sx = m + xr * (u3x * n3 + u4x * n4)
+    dx = xr * (m3 * n3 + m4 * n4) / la
+    f1x, f2x = 0.5 * (sx + dx), 0.5 * (sx - dx)
+    t1 = (i1 / r1 + r1 * f1x + k1 * n1) / beta
+    t2 = (i2 / r2 + r2 * f2x + k2 * n2) / beta
+    cv = project(t1, t2, f1x, f2x, fy, n1, n2, n3, n4)
+    # unit w': no load transfer
+    dx = iz / la
+    t1 = (i1 * la / r1 + r1 * 0.5 * dx) / beta
+    t2 = (-i2 * la / r2 - r2 * 0.5 * dx) / beta
+    cw = project(t1, t2, 0.5 * dx, -0.5 * dx, 0.0, 0.0, 0.0, 0.0, 0.0)
+    a11, a12, a21, a22 = cv[0], cw[0], cv[1], cw[1]
+    b1, b2 = tau_right - c0[0], tau_left - c0[1]
+    det = a11 * a22 - a12 * a21
+    vdot = (a22 * b1 - a12 * b2) / det
+    wdot = (a11 * b2 - a21 * b1) / det
+    f = [a + bv * vdot + bw * wdot for a, bv, bw in zip(c0, cv, cw, strict=True)]
+    return vdot, wdot, ContactSolution(f[0], f[1], f[2], f[3], f[4], f[4], f[5], f[6], f[7], f[8])
 
 
 # rows: vdot, wdot, state-only factor; columns: at rest acceleration, unit v', unit w'

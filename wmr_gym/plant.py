@@ -68,6 +68,7 @@ WALL_COLLISION_TYPE = 2
 ROBOT_CATEGORY = 0b01
 WALL_CATEGORY = 0b10
 _WALLS_ONLY = pymunk.ShapeFilter(mask=WALL_CATEGORY)
+_RIGHT_LEFT = np.array([1.0, -1.0])  # sign of l_a w in each wheel's rolling speed
 #: Points of the body outline (in units of half length, half track) for the wall clearance.
 OUTLINE_SAMPLES = ((1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1))
 #: Distance between the regions of the plane that hold the N worlds (m); worlds must fit in it.
@@ -199,8 +200,7 @@ class BatchPlant:
         self.nominal = params
         self.params = ParamsBatch([params] * self.n)
         self.robot_params: list[RobotParams] = [params] * self.n  # as last placed
-        self.radius_right_m = np.full(self.n, params.wheel_radius_m)
-        self.radius_left_m = np.full(self.n, params.wheel_radius_m)
+        self.radii_m = np.full((self.n, 2), params.wheel_radius_m)  # true radii: right, left
         side = math.ceil(math.sqrt(self.n))
         k = np.arange(self.n)
         self.origin = REGION_SPACING_M * np.stack([k % side, k // side], axis=1).astype(float)
@@ -329,8 +329,10 @@ class BatchPlant:
         self.worlds[i] = world
         self.params.set(i, params)
         self.robot_params[i] = params
-        self.radius_right_m[i] = params.wheel_radius_m if radius_right_m is None else radius_right_m
-        self.radius_left_m[i] = params.wheel_radius_m if radius_left_m is None else radius_left_m
+        self.radii_m[i] = (
+            params.wheel_radius_m if radius_right_m is None else radius_right_m,
+            params.wheel_radius_m if radius_left_m is None else radius_left_m,
+        )
         self.torque_min_nm[i] = params.motor_torque_min_nm
         self.torque_max_nm[i] = params.motor_torque_max_nm
         body = self._new_body(i, params)
@@ -354,6 +356,16 @@ class BatchPlant:
         self.velocity_world[i] = tuple(body.velocity)
         self.w_rad_per_s[i] = 0.0
         self.v_m_per_s[i] = float(v_m_per_s)
+
+    @property
+    def radius_right_m(self) -> np.ndarray:
+        """True right-wheel radii (N,), m (a view of ``radii_m``)."""
+        return self.radii_m[:, 0]
+
+    @property
+    def radius_left_m(self) -> np.ndarray:
+        """True left-wheel radii (N,), m (a view of ``radii_m``)."""
+        return self.radii_m[:, 1]
 
     # --- pickling and copying: the batch buffers are rebuilt, body ids re-read ----------------
     def __getstate__(self):
@@ -523,11 +535,85 @@ class BatchPlant:
     # ------------------------------------------------------------------------------------------
     def wheel_rates(self) -> np.ndarray:
         """True wheel spin rates (N, 2: right, left) in rad/s."""
-        la = self.params.half_track_m
-        v, w = self.v_m_per_s, self.w_rad_per_s
-        return np.stack(
-            [(v + la * w) / self.radius_right_m, (v - la * w) / self.radius_left_m], axis=-1
+        lw = (self.params.half_track_m * self.w_rad_per_s)[:, None] * _RIGHT_LEFT
+        return (self.v_m_per_s[:, None] + lw) / self.radii_m
+
+    # --- geometry queries by pymunk (fast for a few robots; WallBatch's NumPy ones for many) ---
+    def raycast(
+        self,
+        origin: np.ndarray,
+        direction: np.ndarray,
+        max_range_m: np.ndarray,
+        rows: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`wmr_gym.world.WallBatch.raycast` by pymunk's ``segment_query_first``."""
+        idx = np.arange(self.n) if rows is None else rows
+        m, r = origin.shape[:2]
+        dist = np.full((m, r), np.inf)
+        cos_inc = np.zeros((m, r))
+        rng = np.broadcast_to(max_range_m, (r,))
+        query = self.space.segment_query_first
+        for j, i in enumerate(idx):
+            ox, oy = self.origin[i]
+            for k in range(r):
+                x0, y0 = float(origin[j, k, 0]) + ox, float(origin[j, k, 1]) + oy
+                dx, dy = float(direction[j, k, 0]), float(direction[j, k, 1])
+                reach = float(rng[k])
+                hit = query((x0, y0), (x0 + dx * reach, y0 + dy * reach), 0.0, _WALLS_ONLY)
+                if hit is not None:
+                    nrm = hit.normal
+                    dist[j, k] = hit.alpha * reach
+                    cos_inc[j, k] = -(dx * nrm.x + dy * nrm.y)
+        return dist, cos_inc
+
+    def segment_query(
+        self, i: int, x: float, y: float, dx: float, dy: float, reach: float
+    ) -> tuple[float, float] | None:
+        """Robot ``i``'s ray from (x, y) (its world's frame) along the unit (dx, dy), ``reach``
+        m long: (distance m, cosine of incidence) of the first wall hit, or ``None``."""
+        ox, oy = self.origin[i]
+        x0, y0 = x + ox, y + oy
+        hit = self.space.segment_query_first(
+            (x0, y0), (x0 + dx * reach, y0 + dy * reach), 0.0, _WALLS_ONLY
         )
+        if hit is None:
+            return None
+        nrm = hit.normal
+        return hit.alpha * reach, -(dx * nrm.x + dy * nrm.y)
+
+    def clearance(
+        self, points: np.ndarray, max_distance_m: float, rows: np.ndarray | None = None
+    ) -> np.ndarray:
+        """:meth:`wmr_gym.world.WallBatch.clearance` by pymunk's ``point_query_nearest``."""
+        idx = range(self.n) if rows is None else rows
+        out = np.full(len(points), float(max_distance_m))
+        query = self.space.point_query_nearest
+        for j, i in enumerate(idx):
+            ox, oy = self.origin[i]
+            best = max_distance_m
+            for px, py in points[j].tolist():
+                q = query((px + ox, py + oy), max_distance_m, _WALLS_ONLY)
+                if q is not None and q.distance < best:
+                    best = q.distance
+            out[j] = max(best, 0.0)
+        return out
+
+    def clearance_bounded(self, geometry: Any, max_distance_m: float) -> np.ndarray:
+        """The body outline's clearance (N,) by ``geometry`` (this plant or a ``WallBatch``),
+        capped at ``max_distance_m``; robots whose centre is farther than the outline's
+        half-diagonal plus ``max_distance_m`` from every wall are ``max_distance_m`` without
+        querying their outline (exact: no outline point can be nearer than that)."""
+        reach = float(np.hypot(self.nominal.half_length_m, self.nominal.half_track_m))
+        reach += max_distance_m
+        centre = self.pose[:, None, :2]
+        near = geometry.clearance(centre, reach) < reach
+        out = np.full(self.n, float(max_distance_m))
+        if near.all():
+            return geometry.clearance(self.outline_points(), max_distance_m)
+        if near.any():
+            idx = np.flatnonzero(near)
+            out[idx] = geometry.clearance(self.outline_points()[idx], max_distance_m, idx)
+        return out
 
     def outline_points(self) -> np.ndarray:
         """The body outline's sample points (N, 8, 2) in each world's frame."""

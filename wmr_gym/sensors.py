@@ -33,7 +33,6 @@ import numpy as np
 
 from .kinematics import dead_reckoning_step
 from .params import RobotParams
-from .world import WallBatch
 
 __all__ = ["SonarSpec", "SonarBatch", "EncoderBatch", "wall_geometry_from_pair", "left_pair_specs"]
 
@@ -115,7 +114,8 @@ def wall_geometry_from_pair(d_front_m: Any, d_rear_m: Any, spacing_m: Any, half_
 
 
 class SonarBatch:
-    """A set of K sonars on each of N robots, read against their worlds' walls.
+    """A set of K sonars on each of N robots, read against their worlds' walls (``walls``: a
+    :class:`~wmr_gym.world.WallBatch` or anything with its ``raycast``, e.g. the plant).
 
     ``ranges_m`` (N, K) holds the current readings, ``echo`` (N, K, 2) the echo points in the
     world (NaN where a sonar heard no echo). The rays of all sonars are cast at once with
@@ -147,6 +147,10 @@ class SonarBatch:
         self._ray_max = self.max_range_m[self._owner]
         self.noise_std_m, self.period_s = col("noise_std_m"), col("update_period_s")
         self.dropout_prob, self.random_prob = col("dropout_prob"), col("random_reading_prob")
+        # the same numbers as plain lists, for the one-robot path
+        self._lists = (self.min_range_m.tolist(), self.max_range_m.tolist())
+        self._std_list, self._period_list = self.noise_std_m.tolist(), self.period_s.tolist()
+        self._drop_list, self._rand_list = self.dropout_prob.tolist(), self.random_prob.tolist()
         self._noisy = bool(np.any(self.noise_std_m > 0))
         self._dropouts = bool(np.any(self.dropout_prob > 0) or np.any(self.random_prob > 0))
         self.ranges_m = np.tile(self.max_range_m, (n, 1))
@@ -159,7 +163,7 @@ class SonarBatch:
         self.next_update_s[i] = 0.0
 
     def true_ranges(
-        self, poses: np.ndarray, walls: WallBatch, rows: np.ndarray | None = None
+        self, poses: np.ndarray, walls: Any, rows: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Noise-free ranges (M, K) in m (max range where no echo) and echo points (M, K, 2) of
         the robots ``rows`` (indices, default all) at ``poses`` (M, 3)."""
@@ -190,12 +194,14 @@ class SonarBatch:
         self,
         time_s: np.ndarray,
         poses: np.ndarray,
-        walls: WallBatch,
+        walls: Any,
         rng: np.random.Generator,
         rows: np.ndarray | None = None,
     ) -> np.ndarray:
         """Read every sonar whose update is due (of the robots in ``rows``, a mask, default all),
         with noise, dropouts and random readings drawn from ``rng``; returns all ranges (N, K)."""
+        if self.n == 1 and hasattr(walls, "segment_query"):
+            return self._update_one(float(time_s[0]), poses[0], walls, rng, rows)
         due = time_s[:, None] + 1e-9 >= self.next_update_s
         if rows is not None:
             due &= rows[:, None]
@@ -220,6 +226,55 @@ class SonarBatch:
         r = np.clip(r, self.min_range_m, self.max_range_m)
         self.ranges_m[idx] = np.where(due, r, self.ranges_m[idx])
         self.echo[idx] = np.where(due[..., None], echo, self.echo[idx])
+        return self.ranges_m
+
+    def _update_one(self, t: float, pose: np.ndarray, plant: Any, rng, rows) -> np.ndarray:
+        """:meth:`update` for one robot on plain numbers, with the plant's pymunk queries
+        (the same rays, echoes and random draws as the batched path; tested equal)."""
+        if rows is not None and not rows[0]:
+            return self.ranges_m
+        nxt = self.next_update_s[0]
+        due = [t + 1e-9 >= float(nxt[k]) for k in range(len(self.specs))]
+        if not any(due):
+            return self.ranges_m
+        x, y, th = (float(c) for c in pose)
+        c, s = math.cos(th), math.sin(th)
+        k_n = len(self.specs)
+        ranges: list[float] = [0.0] * k_n
+        echo: list[tuple[float, float] | None] = [None] * k_n
+        bounds = list(self._first) + [len(self._owner)]
+        for k in range(k_n):
+            best, point = math.inf, None
+            for j in range(bounds[k], bounds[k + 1]):
+                mx, my = self._mx[j], self._my[j]
+                ox, oy = x + c * mx - s * my, y + s * mx + c * my
+                a = th + self._angle[j]
+                dx, dy = math.cos(a), math.sin(a)
+                hit = plant.segment_query(0, ox, oy, dx, dy, float(self._ray_max[j]))
+                if hit is None or hit[1] < self._cos_inc[j]:  # no echo, or too oblique
+                    continue
+                if hit[0] < best:
+                    best, point = hit[0], (ox + dx * hit[0], oy + dy * hit[0])
+            heard = best < math.inf
+            ranges[k] = best if heard else float(self.max_range_m[k])
+            echo[k] = point
+        shape = (1, k_n)
+        noise = rng.standard_normal(shape)[0].tolist() if self._noisy else None
+        u = rng.random((3,) + shape)[:, 0].tolist() if self._dropouts else None
+        lo, hi = self._lists
+        for k in range(k_n):
+            r = ranges[k]
+            if noise is not None:
+                r = r + self._std_list[k] * noise[k]
+            if u is not None:
+                if u[0][k] < self._drop_list[k]:
+                    r, echo[k] = hi[k], None
+                elif u[1][k] < self._rand_list[k]:
+                    r = lo[k] + u[2][k] * (hi[k] - lo[k])
+            if due[k]:
+                self.next_update_s[0, k] = t + self._period_list[k]
+                self.ranges_m[0, k] = min(max(r, lo[k]), hi[k])
+                self.echo[0, k] = echo[k] if echo[k] is not None else (math.nan, math.nan)
         return self.ranges_m
 
 
@@ -261,6 +316,18 @@ class EncoderBatch:
     def update(self, wheel_angles_rad: np.ndarray, dt: float) -> np.ndarray:
         """Read the wheel angles (N, 2, rad), integrate the tick increments; returns the pose
         estimates (N, 3)."""
+        if self.n == 1:  # plain numbers: the same arithmetic without NumPy's per-call cost
+            rpc = self.rad_per_count
+            (a1, a2), (k1, k2) = wheel_angles_rad[0].tolist(), self.counts[0].tolist()
+            c1, c2 = math.floor(a1 / rpc), math.floor(a2 / rpc)
+            d1, d2 = (c1 - k1) * rpc, (c2 - k2) * rpc
+            self.counts[0] = (c1, c2)
+            self.rates[0] = (d1 / dt, d2 / dt)
+            x, y, th = self.pose[0].tolist()
+            self.pose[0] = dead_reckoning_step(
+                (x, y, th), d1, d2, self.params, self.radius_right_m, self.radius_left_m
+            )
+            return self.pose
         c = np.floor(wheel_angles_rad / self.rad_per_count).astype(np.int64)
         d = (c - self.counts) * self.rad_per_count
         self.counts = c

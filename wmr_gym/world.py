@@ -337,16 +337,19 @@ class WallBatch:
         cos_inc = np.take_along_axis(cos_inc, k, axis=-1)[..., 0]
         return np.where(dist <= max_range_m, dist, np.inf), cos_inc
 
-    def clearance(self, points: np.ndarray, max_distance_m: float) -> np.ndarray:
-        """Smallest gap (m) between points (N, P, 2) and any wall surface of their world, in
-        [0, ``max_distance_m``]; shape (N,)."""
-        rx = points[..., 0:1] - self._ax[:, None]  # (N, P, S)
-        ry = points[..., 1:2] - self._ay[:, None]
-        ux, uy = self._ux[:, None], self._uy[:, None]
-        t = np.clip(rx * ux + ry * uy, 0.0, self.length[:, None])
+    def clearance(
+        self, points: np.ndarray, max_distance_m: float, rows: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Smallest gap (m) between points (M, P, 2) and any wall surface of their world (the
+        worlds ``rows``, default all N), in [0, ``max_distance_m``]; shape (M,)."""
+        sel = slice(None) if rows is None else rows
+        rx = points[..., 0:1] - self._ax[sel, None]  # (M, P, S)
+        ry = points[..., 1:2] - self._ay[sel, None]
+        ux, uy = self._ux[sel, None], self._uy[sel, None]
+        t = np.clip(rx * ux + ry * uy, 0.0, self.length[sel, None])
         ex, ey = rx - t * ux, ry - t * uy
-        gap = np.sqrt(ex * ex + ey * ey) - self.radius[:, :, None]
-        gap = np.where(self.valid[:, None], gap, np.inf)
+        gap = np.sqrt(ex * ex + ey * ey) - self.radius[sel, :, None]
+        gap = np.where(self.valid[sel, None], gap, np.inf)
         return np.clip(gap.min(axis=(1, 2)), 0.0, max_distance_m)
 
 
@@ -368,6 +371,7 @@ class TrackerBatch:
         self.nseg = np.ones(n, dtype=int)
         self.closed = np.zeros(n, dtype=bool)
         self.polylines: list[tuple[Point, ...]] = [() for _ in range(n)]
+        self._single: PathTracker | None = None
 
     def _alloc(self, s: int) -> None:
         self.a = np.zeros((self.n, s, 2))
@@ -395,6 +399,18 @@ class TrackerBatch:
         single.locate(x, y)
         self.index[i], self.laps[i] = single.index, 0
         self.polylines[i] = tuple(vertices)
+        self._single = single if self.n == 1 else None
+
+    def _update_single(self, x, y, commit) -> tuple[float, float, float]:
+        tr = self._single
+        assert tr is not None
+        keep = bool(np.all(commit))
+        index, laps = tr.index, tr.laps
+        s, direction, right = tr.update(float(x), float(y))
+        if not keep:
+            tr.index, tr.laps = index, laps
+        self.index[0], self.laps[0] = tr.index, tr.laps
+        return s, direction, right
 
     def _project(self, i: np.ndarray, x: np.ndarray, y: np.ndarray):
         seg = self._seg[self._rows, i]  # (N, 5): ax, ay, dx, dy, length
@@ -409,7 +425,13 @@ class TrackerBatch:
         """(arc length m, segment direction rad, signed offset m), each (N,).
 
         The move to the next segment is kept for the rows in ``commit`` (all, none, or a mask);
-        ``commit=False`` only looks."""
+        ``commit=False`` only looks. One robot runs on :class:`PathTracker` (plain floats)."""
+        if not isinstance(x, np.ndarray):  # one robot, plain numbers (scalar mode)
+            assert self._single is not None, "plain-number updates need a one-robot tracker"
+            return self._update_single(x, y, commit)
+        if self._single is not None:
+            s, d, r = self._update_single(x[0], y[0], commit)
+            return np.array([s]), np.array([d]), np.array([r])
         i = self.index
         j = np.where(self.closed, (i + 1) % self.nseg, np.minimum(i + 1, self.nseg - 1))
         ti, di, seg_i = self._project(i, x, y)

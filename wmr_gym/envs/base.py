@@ -83,6 +83,14 @@ def row_info(arrays: dict[str, Any], i: int) -> dict[str, Any]:
     return out
 
 
+def _plain(x: Any) -> Any:
+    return x
+
+
+def _first(x: Any) -> Any:
+    return x[0]
+
+
 class WMREnv(gym.Env):
     """One robot on a task. ``task`` (a :class:`~wmr_gym.tasks.base.Task` subclass or its
     ``"module:Class"`` path) defaults to the subclass's ``task_class``; the other keyword
@@ -112,7 +120,7 @@ class WMREnv(gym.Env):
         common, own = split_options(options)
         self.config = EnvConfig.from_options(**common)
         self.task = task_cls(1, **own)
-        self.sim = Sim(self.task, self.config)
+        self.sim = Sim(self.task, self.config, scalar=task_cls.scalar_ok)
         cfg = self.config
         self.metadata = {
             **type(self).metadata,
@@ -158,19 +166,20 @@ class WMREnv(gym.Env):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()!r}")
         sim = self.sim
-        a2, clipped = sim.check_actions(a[None])
-        res = sim.step(a2, self.np_random)
+        clipped = bool(abs(a[0]) > 1.0 or abs(a[1]) > 1.0)
+        res = sim.step(np.clip(a, -1.0, 1.0)[None], self.np_random)
         info = self._info()
-        info["reward_terms"] = {k: float(v[0]) for k, v in res.terms.items()}
-        info["is_success"] = bool(res.success[0])
-        info["action_clipped"] = bool(clipped[0])
+        one = _plain if sim.scalar else _first
+        info["reward_terms"] = {k: float(one(v)) for k, v in res.terms.items()}
+        info["is_success"] = bool(one(res.success))
+        info["action_clipped"] = clipped
         obs = self.task.observe(sim)[0]
         if self.render_mode == "human":
             self.render()
-        return obs, float(res.reward[0]), bool(res.terminated[0]), False, info
+        return obs, float(one(res.reward)), bool(one(res.terminated)), False, info
 
     def _info(self) -> dict[str, Any]:
-        info = row_info(self.sim.info_arrays(), 0)
+        info = self.sim.info_row(0)
         info.setdefault("reward_terms", {})
         info["is_success"] = False
         return info

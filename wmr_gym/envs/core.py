@@ -18,7 +18,7 @@ import numpy as np
 from ..params import THESIS_PARAMS, RobotParams
 from ..plant import BatchPlant, action_order, wheels_from_action
 from ..sensors import EncoderBatch, SonarBatch
-from ..tasks.base import Episode, StepResult, Task, finite_option
+from ..tasks.base import Episode, ScalarMath, StepResult, Task, finite_option
 from ..world import WallBatch, World
 
 __all__ = ["EnvConfig", "Sim", "DEFAULT_RANDOMIZATION", "COMMON_OPTIONS"]
@@ -27,6 +27,9 @@ DEFAULT_RANDOMIZATION = {"mass": 0.1, "inertia": 0.1, "friction": 0.2, "wheel_ra
 #: Default rates (s): one source of truth for the envs' defaults and their metadata.
 DEFAULT_PHYSICS_DT = 0.01
 DEFAULT_CONTROL_DT = 0.05
+
+#: Up to this many robots, geometry queries go through pymunk; beyond, through NumPy.
+PYMUNK_QUERIES_UP_TO = 2
 
 COMMON_OPTIONS = frozenset(
     {
@@ -182,13 +185,26 @@ class Sim:
     lists of each robot's current episode's world, parameters and randomisation draw.
     """
 
-    def __init__(self, task: Task, config: EnvConfig, record_trails: bool = True) -> None:
+    def __init__(
+        self, task: Task, config: EnvConfig, record_trails: bool = True, scalar: bool = False
+    ) -> None:
         self.task = task
         self.config = config
         n = self.n = task.n
+        if scalar and n != 1:
+            raise ValueError(f"Sim: scalar mode is for one robot, got {n}")
+        #: one robot on plain numbers (the single env) or N on arrays: see tasks.base.ScalarMath
+        self.scalar = scalar
+        self.xp: Any = ScalarMath if scalar else np
+        self.r: Any = 0 if scalar else slice(None)
         base = config.base_params
         self.plant = BatchPlant(n, base, config.physics_dt)
         self.walls = WallBatch(n)
+        # ray casts and clearances: pymunk's queries for a few robots (C, one call per ray),
+        # NumPy over all robots at once for many; the two are tested equal
+        self.geometry: BatchPlant | WallBatch = (
+            self.plant if n <= PYMUNK_QUERIES_UP_TO else self.walls
+        )
         specs = task.sonar_specs(base)
         k = config.sensor_noise
         if k != 1.0:
@@ -247,7 +263,7 @@ class Sim:
 
     def read_sonars(self, rng: np.random.Generator, rows: np.ndarray | None = None) -> None:
         if self.sonars is not None:
-            self.sonars.update(self.plant.time_s, self.plant.pose, self.walls, rng, rows)
+            self.sonars.update(self.plant.time_s, self.plant.pose, self.geometry, rng, rows)
 
     def check_actions(self, actions: Any) -> tuple[np.ndarray, np.ndarray]:
         """Actions (N, 2) as float64 clipped to [-1, 1], and which were clipped (N,). Non-finite
@@ -277,8 +293,16 @@ class Sim:
         plant.step(right * lim, left * lim, cfg.n_substeps)
         self.steps += 1
         self.collided |= plant.in_contact
-        wheel_power = np.abs(plant.applied_torque_nm * plant.wheel_rates()).sum(axis=1)
-        self.energy_j += wheel_power * plant.params.gear_ratio * cfg.control_dt
+        if self.scalar:
+            (t1, t2), (w1, w2) = (
+                plant.applied_torque_nm[0].tolist(),
+                plant.wheel_rates()[0].tolist(),
+            )
+            power = abs(t1 * w1) + abs(t2 * w2)
+            self.energy_j[0] += power * self.params[0].gear_ratio * cfg.control_dt
+        else:
+            wheel_power = np.abs(plant.applied_torque_nm * plant.wheel_rates()).sum(axis=1)
+            self.energy_j += wheel_power * plant.params.gear_ratio * cfg.control_dt
         est = self.encoders.update(plant.wheel_angle_rad, cfg.control_dt)
         self.read_sonars(noise_rng)
         if self.record_trails:
@@ -292,29 +316,66 @@ class Sim:
     def cost(self) -> np.ndarray:
         """Safety signal in [0, 1] per robot: 1 on contact, rising linearly inside 0.3 m of a
         wall."""
-        gap = self.walls.clearance(self.plant.outline_points(), 0.3)
+        gap = self.plant.clearance_bounded(self.geometry, 0.3)
+        if self.scalar:
+            g = float(gap[0])
+            return np.array([1.0 if self.plant.in_contact[0] else max(0.0, 1.0 - g / 0.3)])
         return np.where(self.plant.in_contact, 1.0, np.maximum(0.0, 1.0 - gap / 0.3))
 
-    def info_arrays(self) -> dict[str, np.ndarray]:
-        """The per-step ``info`` entries shared by every task, as arrays over the robots."""
+    def info_arrays(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """The per-step ``info`` entries shared by every task, as arrays over the robots
+        (``copy=False``: views of the live state, for a caller that copies what it keeps)."""
         plant = self.plant
         tau = plant.applied_torque_nm
         lim = self.config.torque_limit_nm * (1 - 1e-9)
         sat = plant.saturated | (np.abs(tau) >= lim)
+        cp = (lambda a: a.copy()) if copy else (lambda a: a)  # noqa: E731
         return {
-            "pose": plant.pose.copy(),
-            "pose_estimate": self.encoders.pose.copy(),
+            "pose": cp(plant.pose),
+            "pose_estimate": cp(self.encoders.pose),
             "velocity": np.column_stack([plant.v_m_per_s, plant.w_rad_per_s]),
             "motor_torque": action_order(tau),  # left, right (N m)
             "saturated": action_order(sat),
             "cost": self.cost(),
-            "collision": plant.in_contact.copy(),
-            "skidding": plant.skidding.copy(),
-            "traction_exceeds_friction": plant.traction_exceeds_friction.copy(),
-            "time_s": plant.time_s.copy(),
-            "energy_j": self.energy_j.copy(),
-            **self.task.info(self),
+            "collision": cp(plant.in_contact),
+            "skidding": cp(plant.skidding),
+            "traction_exceeds_friction": cp(plant.traction_exceeds_friction),
+            "time_s": cp(plant.time_s),
+            "energy_j": cp(self.energy_j),
+            **{
+                k: (np.asarray(v)[None] if self.scalar else v)
+                for k, v in self.task.info(self).items()
+            },
         }
+
+    def info_row(self, i: int) -> dict[str, Any]:
+        """Robot ``i``'s entries of :meth:`info_arrays`, as one env's ``info`` (arrays for
+        vectors, plain floats and bools for scalars), computed for that robot alone."""
+        plant = self.plant
+        t1, t2 = plant.applied_torque_nm[i].tolist()
+        s1, s2 = plant.saturated[i].tolist()
+        lim = self.config.torque_limit_nm * (1 - 1e-9)
+        info: dict[str, Any] = {
+            "pose": plant.pose[i].copy(),
+            "pose_estimate": self.encoders.pose[i].copy(),
+            "velocity": np.array([plant.v_m_per_s[i], plant.w_rad_per_s[i]]),
+            "motor_torque": np.array([t2, t1]),  # left, right (N m), as the action
+            "saturated": np.array([s2 or abs(t2) >= lim, s1 or abs(t1) >= lim]),
+            "cost": float(self.cost()[i]),
+            "collision": bool(plant.in_contact[i]),
+            "skidding": bool(plant.skidding[i]),
+            "traction_exceeds_friction": bool(plant.traction_exceeds_friction[i]),
+            "time_s": float(plant.time_s[i]),
+            "energy_j": float(self.energy_j[i]),
+        }
+        for key, val in self.task.info(self).items():
+            v = val if self.scalar else val[i]
+            info[key] = v.copy() if isinstance(v, np.ndarray) else float(v)
+        return info
+
+    def row(self, values: Any, i: int) -> Any:
+        """Robot ``i``'s entry of a per-step quantity (a plain number in scalar mode)."""
+        return values if self.scalar else values[i]
 
     def reset_info(self, i: int, ep: Episode) -> dict[str, Any]:
         """The reset-only ``info`` entries of robot ``i``."""

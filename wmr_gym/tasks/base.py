@@ -25,7 +25,52 @@ from ..world import World
 if TYPE_CHECKING:
     from ..envs.core import Sim
 
-__all__ = ["ObsField", "ObsLayout", "Episode", "StepResult", "Overlay", "Task", "finite_option"]
+__all__ = [
+    "ObsField",
+    "ObsLayout",
+    "Episode",
+    "StepResult",
+    "Overlay",
+    "Task",
+    "ScalarMath",
+    "finite_option",
+]
+
+
+class ScalarMath:
+    """The few NumPy functions the tasks use, on plain numbers.
+
+    A task's per-step code is written once with ``xp = sim.xp`` and ``r = sim.r``: for N robots
+    ``xp`` is NumPy and ``r`` selects all rows, so ``pose[r, 0]`` is an array (N,); for the single
+    env ``xp`` is this class and ``r = 0``, so the same lines run on plain numbers (NumPy's
+    per-call cost would dominate one robot's step). Tests check the two agree.
+    """
+
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+    hypot = staticmethod(math.hypot)
+    arctan2 = staticmethod(math.atan2)
+    isnan = staticmethod(math.isnan)
+
+    @staticmethod
+    def where(cond, a, b):
+        return a if cond else b
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return lo if x < lo else (hi if x > hi else x)
+
+    @staticmethod
+    def maximum(a, b):
+        return a if a >= b else b
+
+    @staticmethod
+    def minimum(a, b):
+        return a if a <= b else b
+
+    @staticmethod
+    def full(n, value):
+        return value
 
 
 def finite_option(name: str, value: Any, low: float | None = None, high: float | None = None):
@@ -138,6 +183,9 @@ class Task(ABC):
     reset_option_names: ClassVar[frozenset[str]] = frozenset({"case", "start_pose"})
     #: the thesis's (or the task's) named starting cases, for ``reset(options={"case": ...})``
     cases: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
+    #: the per-step methods also run on plain numbers (``xp = sim.xp``, ``r = sim.r``, see
+    #: :class:`ScalarMath`): the single env then runs on floats, several times faster
+    scalar_ok: ClassVar[bool] = False
     #: keys of ``info`` that hold the task's true errors, for benchmarks: final position error
     #: (m), final heading error (rad), and an error to report as RMS over the episode (or None)
     metric_keys: ClassVar[tuple[str, str, str | None]] = ("", "", None)

@@ -67,6 +67,7 @@ class PointToPoseTask(Task):
     reset_option_names = frozenset({"case", "start_pose", "goal_pose"})
     cases = THESIS_CASES
     metric_keys = ("position_error_m", "heading_error_rad", None)
+    scalar_ok = True
 
     def __init__(
         self, n: int = 1, *, position_tolerance_m: float = 0.15, heading_tolerance_deg: float = 10.0
@@ -117,84 +118,84 @@ class PointToPoseTask(Task):
         self.goal[i] = episode.data["goal"]
         self.case[i] = episode.data["case"]
         d, eth = self.errors(sim)
-        self.phi_prev[i] = self.potential(d, eth, sim.plant.v_m_per_s)[i]
+        v = sim.plant.v_m_per_s[sim.r]
+        self.phi_prev[i] = sim.row(self.potential(d, eth, v, sim.xp), i)
 
-    # --- every step -----------------------------------------------------------------------------
-    def errors(self, sim: Sim) -> tuple[np.ndarray, np.ndarray]:
-        """(position error m, heading error rad) from the true pose, each (N,)."""
-        pose = sim.plant.pose
-        g = self.goal
+    # --- every step (arrays over the robots, or plain numbers: see tasks.base.ScalarMath) -----
+    def errors(self, sim: Sim):
+        """(position error m, heading error rad) from the true pose."""
+        r, pose, g = sim.r, sim.plant.pose, self.goal
         return (
-            np.hypot(g[:, 0] - pose[:, 0], g[:, 1] - pose[:, 1]),
-            wrap_angle(g[:, 2] - pose[:, 2]),
+            sim.xp.hypot(g[r, 0] - pose[r, 0], g[r, 1] - pose[r, 1]),
+            wrap_angle(g[r, 2] - pose[r, 2]),
         )
 
     @staticmethod
-    def potential(d, eth, v):
+    def potential(d, eth, v, xp: Any = np):
         """Shaping potential: distance, and within 2 m heading error and speed (m-equivalents)."""
-        near = np.clip(1.0 - d / 2.0, 0.0, 1.0)
-        return -(d + near * (0.5 * np.abs(eth) + 0.2 * np.abs(v)))
+        near = xp.clip(1.0 - d / 2.0, 0.0, 1.0)
+        return -(d + near * (0.5 * abs(eth) + 0.2 * abs(v)))
 
     def observe(self, sim: Sim) -> np.ndarray:
-        est = sim.encoders.pose
-        x, y, th = est[:, 0], est[:, 1], est[:, 2]
-        g = self.goal
-        c, s = np.cos(th), np.sin(th)
-        dx, dy = g[:, 0] - x, g[:, 1] - y
-        eth = wrap_angle(g[:, 2] - th)
+        xp, r = sim.xp, sim.r
+        est, g, a = sim.encoders.pose, self.goal, sim.last_action
+        x, y, th = est[r, 0], est[r, 1], est[r, 2]
+        c, s = xp.cos(th), xp.sin(th)
+        dx, dy = g[r, 0] - x, g[r, 1] - y
+        eth = wrap_angle(g[r, 2] - th)
         v, w = sim.encoders.body_rates()
-        a = sim.last_action
         return self.observation(
             [
                 c * dx + s * dy,
                 -s * dx + c * dy,
-                np.cos(eth),
-                np.sin(eth),
-                np.hypot(dx, dy),
-                v,
-                w,
+                xp.cos(eth),
+                xp.sin(eth),
+                xp.hypot(dx, dy),
+                v[r],
+                w[r],
                 x,
                 y,
                 c,
                 s,
-                g[:, 0],
-                g[:, 1],
-                wrap_angle(g[:, 2]),
-                a[:, 0],
-                a[:, 1],
+                g[r, 0],
+                g[r, 1],
+                wrap_angle(g[r, 2]),
+                a[r, 0],
+                a[r, 1],
             ]
         )
 
     def evaluate(self, sim: Sim) -> StepResult:
+        xp, r = sim.xp, sim.r
         dt = sim.config.control_dt
         wt = self.reward_weights
         d, eth = self.errors(sim)
         plant = sim.plant
-        v, w = plant.v_m_per_s, plant.w_rad_per_s
-        a = sim.last_action
-        phi = self.potential(d, eth, v)
-        contact = plant.in_contact
+        v, w = plant.v_m_per_s[r], plant.w_rad_per_s[r]
+        a0, a1 = sim.last_action[r, 0], sim.last_action[r, 1]
+        phi = self.potential(d, eth, v, xp)
+        contact = plant.in_contact[r]
         success = (
             (d < self.position_tolerance_m)
-            & (np.abs(eth) < self.heading_tolerance_rad)
-            & (np.abs(v) < 0.1)
-            & (np.abs(w) < 0.2)
+            & (abs(eth) < self.heading_tolerance_rad)
+            & (abs(v) < 0.1)
+            & (abs(w) < 0.2)
             & ~contact
         )
         terms = {
-            "approach": wt["approach"] * (phi - self.phi_prev),
-            "torque": -wt["torque"] * np.mean(a * a, axis=1) * dt,
-            "time": np.full(self.n, -wt["time"] * dt),
-            "collision": np.where(contact, -wt["collision"], 0.0),
-            "success": np.where(success, wt["success"], 0.0),
+            "approach": wt["approach"] * (phi - self.phi_prev[r]),
+            "torque": -wt["torque"] * ((a0 * a0 + a1 * a1) / 2) * dt,
+            "time": xp.full(self.n, -wt["time"] * dt),
+            "collision": xp.where(contact, -wt["collision"], 0.0),
+            "success": xp.where(success, wt["success"], 0.0),
         }
-        self.phi_prev = phi
+        self.phi_prev[r] = phi
         reward = sum(terms.values())
         return StepResult(reward, terms, success | contact, success)
 
-    def info(self, sim: Sim) -> dict[str, np.ndarray]:
+    def info(self, sim: Sim) -> dict[str, Any]:
         d, eth = self.errors(sim)
-        return {"position_error_m": d, "heading_error_rad": eth, "goal": self.goal.copy()}
+        return {"position_error_m": d, "heading_error_rad": eth, "goal": self.goal[sim.r].copy()}
 
     def overlay(self, i: int, sim: Sim) -> Overlay:
         sx, sy = sim.trail_true[i][0] if sim.trail_true[i] else sim.plant.pose[i, :2]

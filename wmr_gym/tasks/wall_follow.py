@@ -80,6 +80,7 @@ class WallFollowTask(Task):
     reset_option_names = frozenset({"case", "start_pose", "reference_distance_m"})
     cases = THESIS_CASES
     metric_keys = ("distance_error_m", "heading_error_rad", "distance_error_m")
+    scalar_ok = True
 
     def __init__(
         self,
@@ -117,7 +118,7 @@ class WallFollowTask(Task):
         self.s_prev = np.zeros(n)
         self.case: list[str | None] = [None] * n
         # the true errors of the last step (info reports them), and which rows they are valid for
-        self._errors = (np.zeros(n), np.zeros(n), np.zeros(n))
+        self._errors: tuple[Any, Any, Any] = (np.zeros(n), np.zeros(n), np.zeros(n))
         self._fresh = np.zeros(n, dtype=bool)
 
     def sonar_specs(self, params: RobotParams) -> tuple[SonarSpec, ...]:
@@ -177,84 +178,101 @@ class WallFollowTask(Task):
         )
         x, y = (float(c) for c in sim.plant.pose[i, :2])
         self.tracker.set(i, ref_line, world.follow_closed, x, y)
-        row = np.arange(self.n) == i
-        s, _, _ = self.tracker.update(sim.plant.pose[:, 0], sim.plant.pose[:, 1], commit=row)
-        self.s0[i] = self.s_prev[i] = s[i]
+        commit = True if sim.scalar else np.arange(self.n) == i
+        pose, r = sim.plant.pose, sim.r
+        s, _, _ = self.tracker.update(pose[r, 0], pose[r, 1], commit=commit)
+        self.s0[i] = self.s_prev[i] = sim.row(s, i)
         self._fresh[i] = False  # the errors of the last step are not this episode's
 
-    # --- every step -----------------------------------------------------------------------------
-    def true_errors(
-        self, sim: Sim, commit: bool = True
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(progress m, distance error m, heading error rad) against the reference line, (N,)
-        each. The reference line is the followed wall moved in by the reference distance; its
-        corners are where the robot should turn. Distance error is positive away from the wall."""
-        pose = sim.plant.pose
-        s, direction, right = self.tracker.update(pose[:, 0], pose[:, 1], commit)
-        return s - self.s0, right, wrap_angle(pose[:, 2] - direction)
+    # --- every step (arrays over the robots, or plain numbers: see tasks.base.ScalarMath) -----
+    def true_errors(self, sim: Sim, commit: bool = True):
+        """(progress m, distance error m, heading error rad) against the reference line. The
+        reference line is the followed wall moved in by the reference distance; its corners are
+        where the robot should turn. Distance error is positive away from the wall."""
+        pose, r = sim.plant.pose, sim.r
+        s, direction, right = self.tracker.update(pose[r, 0], pose[r, 1], commit)
+        return s - self.s0[r], right, wrap_angle(pose[r, 2] - direction)
 
-    def wall_estimate(self, sim: Sim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(distance error m, signed angle rad, seen) from the left pair of sonars, (N,) each."""
+    def wall_estimate(self, sim: Sim):
+        """(distance error m, signed angle rad, seen) from the left pair of sonars."""
+        xp, r = sim.xp, sim.r
         sonars = sim.sonars
         assert sonars is not None  # the task's sonar_specs give three
-        r = sonars.ranges_m
-        seen = (r[:, 0] < sonars.max_range_m[0]) & (r[:, 1] < sonars.max_range_m[1])
+        front, rear = sonars.ranges_m[r, 0], sonars.ranges_m[r, 1]
+        seen = (front < sonars.max_range_m[0]) & (rear < sonars.max_range_m[1])
         d, psi = wall_geometry_from_pair(
-            r[:, 0], r[:, 1], self.sonar_spacing_m, sim.plant.params.half_track_m
+            front, rear, self.sonar_spacing_m, sim.plant.params.half_track_m[r]
         )
-        return np.where(seen, d - self.reference_m, 0.0), np.where(seen, psi, 0.0), seen
+        return xp.where(seen, d - self.reference_m[r], 0.0), xp.where(seen, psi, 0.0), seen
 
     def observe(self, sim: Sim) -> np.ndarray:
         assert sim.sonars is not None
-        r = sim.sonars.ranges_m
+        r = sim.r
+        ranges, a = sim.sonars.ranges_m, sim.last_action
         e, psi, seen = self.wall_estimate(sim)
         v, w = sim.encoders.body_rates()
-        a = sim.last_action
         return self.observation(
-            [r[:, 0], r[:, 1], r[:, 2], e, psi, seen, v, w, a[:, 0], a[:, 1], self.reference_m]
+            [
+                ranges[r, 0],
+                ranges[r, 1],
+                ranges[r, 2],
+                e,
+                psi,
+                seen,
+                v[r],
+                w[r],
+                a[r, 0],
+                a[r, 1],
+                self.reference_m[r],
+            ]
         )
 
     def evaluate(self, sim: Sim) -> StepResult:
+        xp, r = sim.xp, sim.r
         dt = sim.config.control_dt
         wt = self.reward_weights
         progress, e_d, e_th = self.true_errors(sim)
-        ds = progress - (self.s_prev - self.s0)
-        self.s_prev = progress + self.s0
+        s0 = self.s0[r]
+        ds = progress - (self.s_prev[r] - s0)
+        self.s_prev[r] = progress + s0
         plant = sim.plant
-        v = plant.v_m_per_s
-        a = sim.last_action
-        contact = plant.in_contact
+        v = plant.v_m_per_s[r]
+        a0, a1 = sim.last_action[r, 0], sim.last_action[r, 1]
+        contact = plant.in_contact[r]
         # progress counts in full only on the reference line, fading to nothing 0.5 m off it
-        on_line = np.maximum(0.0, 1.0 - np.abs(e_d) / 0.5) * np.maximum(0.0, np.cos(e_th))
-        y = plant.pose[:, 1]
-        thesis = ~np.isnan(self.goal_y)
+        on_line = xp.maximum(0.0, 1.0 - abs(e_d) / 0.5) * xp.maximum(0.0, xp.cos(e_th))
+        y, goal_y = plant.pose[r, 1], self.goal_y[r]
+        thesis = goal_y == goal_y  # not NaN: a thesis case, done at the goal's y
         with np.errstate(invalid="ignore"):
-            reached = np.where(thesis, y >= self.goal_y, progress >= self.goal_progress_m)
-        success = reached & (np.abs(e_d) < 0.1) & (np.abs(e_th) < math.radians(5)) & ~contact
+            reached = xp.where(thesis, y >= goal_y, progress >= self.goal_progress_m)
+        success = reached & (abs(e_d) < 0.1) & (abs(e_th) < math.radians(5)) & ~contact
         terms = {
-            "progress": wt["progress"] * np.minimum(ds, self.target_speed * dt) * on_line,
-            "distance": -wt["distance"] * np.abs(e_d) * dt,
-            "heading": -wt["heading"] * np.abs(e_th) * dt,
-            "overspeed": -wt["overspeed"] * np.maximum(0.0, v - 1.5 * self.target_speed) * dt,
-            "torque": -wt["torque"] * np.mean(a * a, axis=1) * dt,
-            "collision": np.where(contact, -wt["collision"], 0.0),
-            "success": np.where(success, wt["success"], 0.0),
+            "progress": wt["progress"] * xp.minimum(ds, self.target_speed * dt) * on_line,
+            "distance": -wt["distance"] * abs(e_d) * dt,
+            "heading": -wt["heading"] * abs(e_th) * dt,
+            "overspeed": -wt["overspeed"] * xp.maximum(0.0, v - 1.5 * self.target_speed) * dt,
+            "torque": -wt["torque"] * ((a0 * a0 + a1 * a1) / 2) * dt,
+            "collision": xp.where(contact, -wt["collision"], 0.0),
+            "success": xp.where(success, wt["success"], 0.0),
         }
         self._errors = (progress, e_d, e_th)
         self._fresh[:] = True
         reward = sum(terms.values())
         return StepResult(reward, terms, success | contact, success)
 
-    def info(self, sim: Sim) -> dict[str, np.ndarray]:
+    def info(self, sim: Sim) -> dict[str, Any]:
         prog, e_d, e_th = self._errors
         if not self._fresh.all():
             p_prog, p_d, p_th = self.true_errors(sim, commit=False)
-            f = self._fresh
-            prog, e_d, e_th = (
-                np.where(f, prog, p_prog),
-                np.where(f, e_d, p_d),
-                np.where(f, e_th, p_th),
-            )
+            if sim.scalar:
+                prog, e_d, e_th = p_prog, p_d, p_th
+            else:
+                f = self._fresh
+                prog, e_d, e_th = (
+                    np.where(f, prog, p_prog),
+                    np.where(f, e_d, p_d),
+                    np.where(f, e_th, p_th),
+                )
         return {"progress_m": prog, "distance_error_m": e_d, "heading_error_rad": e_th}
 
     def overlay(self, i: int, sim: Sim) -> Overlay:
