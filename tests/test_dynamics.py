@@ -117,3 +117,28 @@ def test_wheel_spin_inertia_adds_effective_mass():
     force = P.gear_ratio * (s.tau_right + s.tau_left) / P.wheel_radius_m
     assert force == pytest.approx(P.total_mass_kg + P.wheel_mass_kg, rel=1e-3)
     assert math.isfinite(force)
+
+
+def test_fused_scalar_and_batched_forward_dynamics_equal_the_three_solve_reference():
+    rng = np.random.default_rng(0)
+    n = 400
+    for cy in (0.0, 0.3):
+        p = P.replace(load_mass_kg=12.0, castor_y_offset_m=cy)
+        v = np.concatenate([rng.normal(0, 3, n - 50), rng.normal(0, 0.01, 50)])  # and near rest
+        w = rng.normal(0, 2, n)
+        t1, t2 = rng.uniform(-30, 30, (2, n))
+        r1, r2 = 0.18 * (1 + rng.normal(0, 0.01, (2, n)))
+        batched = d.forward_dynamics(p, v, w, t1, t2, d.DEFAULT_WEIGHTS, r1, r2)
+        for i in range(0, n, 7):
+            args = (float(v[i]), float(w[i]), float(t1[i]), float(t2[i]))
+            st = d._state(p, args[0], args[1], float(r1[i]), float(r2[i]))
+            nl = d._null(p, st, float(r1[i]), float(r2[i]), d.DEFAULT_WEIGHTS)
+            ref = d._forward_generic(
+                p, st, nl, *args, float(r1[i]), float(r2[i]), d.DEFAULT_WEIGHTS
+            )
+            fused = d.forward_dynamics(p, *args, d.DEFAULT_WEIGHTS, float(r1[i]), float(r2[i]))
+            want = np.array([ref[0], ref[1], *ref[2]])
+            got = np.array([fused[0], fused[1], *fused[2]])
+            np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-9)
+            row = np.array([batched[0][i], batched[1][i], *(f[i] for f in batched[2])])
+            np.testing.assert_allclose(row, want, rtol=1e-10, atol=1e-9)
