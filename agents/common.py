@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import ast
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -68,17 +70,89 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc:
     )
 
 
-def find_vecnormalize(model_path: Path) -> Path | None:
-    """rl-zoo3 keeps ``<run>/<env_id>/vecnormalize.pkl``; we also accept one beside the model."""
-    stem = model_path.stem
-    cands = [
-        model_path.with_name("vecnormalize.pkl"),
-        # CheckpointCallback: model_<n>_steps.zip beside model_vecnormalize_<n>_steps.pkl
-        model_path.with_name(stem.replace("model_", "model_vecnormalize_", 1) + ".pkl"),
-        model_path.parent / model_path.stem / "vecnormalize.pkl",
-        model_path.with_suffix(".vecnormalize.pkl"),
-    ]
-    for c in cands:
-        if c.is_file():
-            return c
+def check_wmr_env(env_id: str) -> str | None:
+    """``None`` for a registered wmr_gym env id (also as ``wmr_gym:ID``), else the error."""
+    import gymnasium as gym
+
+    import wmr_gym
+
+    name = env_id.split(":", 1)[1] if env_id.startswith("wmr_gym:") else env_id
+    spec = gym.registry.get(name)
+    entry = getattr(spec, "entry_point", None)
+    if spec is None or not (isinstance(entry, str) and entry.startswith("wmr_gym.")):
+        what = "not registered" if spec is None else f"not a wmr_gym env (entry point {entry!r})"
+        return f"env {env_id!r} is {what}; wmr_gym registers {', '.join(wmr_gym.ENV_IDS)}"
+    return None
+
+
+def int_at_least(minimum: int):
+    """An argparse ``type``: an integer >= ``minimum`` (argparse names the flag on error)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def finite_at_least(minimum: float, strict: bool = False):
+    """An argparse ``type``: a finite float >= ``minimum`` (> with ``strict``)."""
+    rel = ">" if strict else ">="
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        if not math.isfinite(value) or value < minimum or (strict and value == minimum):
+            raise argparse.ArgumentTypeError(f"must be a finite number {rel} {minimum}, got {text}")
+        return value
+
+    parse.__name__ = f"number {rel} {minimum}"
+    return parse
+
+
+def check_output_file(path: str | os.PathLike, flag: str) -> str | None:
+    """``None`` if ``path`` can be written now (tried, and left as it was), else the error."""
+    p = Path(path)
+    if p.is_dir():
+        return f"{flag} {p}: is a directory, not a file"
+    if not p.parent.is_dir():
+        return f"{flag} {p}: directory {p.parent} does not exist"
+    existed = p.exists()
+    try:
+        with open(p, "ab"):
+            pass
+    except OSError as e:
+        return f"{flag} {p}: cannot be written ({e.strerror or e})"
+    if not existed:
+        p.unlink()
+    return None
+
+
+def check_output_dir(path: str | os.PathLike, flag: str) -> str | None:
+    """``None`` if ``path`` is, or can be made, a writable directory (nothing is created)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        return f"{flag} {p}: exists and is not a directory"
+    probe = p
+    while not probe.exists():  # the nearest existing ancestor must take the new folders
+        probe = probe.parent
+    if not probe.is_dir():
+        return f"{flag} {p}: {probe} is not a directory"
+    if not os.access(probe, os.W_OK | os.X_OK):
+        return f"{flag} {p}: {probe} is not writable"
+    try:  # os.access can say yes where a write fails (read-only mounts, some ACLs)
+        import tempfile
+
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as e:
+        return f"{flag} {p}: {probe} cannot be written ({e.strerror or e})"
     return None

@@ -1,9 +1,12 @@
 """Evaluate a saved agent (with its normalisation statistics) on seeded episodes.
 
     python -m agents.evaluate PATH --env ID [--episodes 100] [--seed 0] [--json out.json]
-        [--gif episode.gif] [--png trajectories.png]
+        [--gif episode.gif] [--png trajectories.png] [--no-normalize]
 
-Episode i is reset with seed ``seed + i``. Prints the success rate, time to goal, tracking
+The model's VecNormalize statistics are looked up beside it in every layout ``agents.train``,
+SB3 and rl-zoo3 write (``agents.normalization``); missing or unreadable statistics, a model
+whose observation or action space is not the env's, or a non-wmr_gym env are errors (exit 2)
+before any episode runs, and so is an output path that cannot be written. Episode i is reset with seed ``seed + i``. Prints the success rate, time to goal, tracking
 error, peak torque and the rest of :func:`wmr_gym.evaluation.summarize`; ``--json`` writes the
 summary (``success_rate`` among its keys) and every episode's record.
 """
@@ -11,6 +14,7 @@ summary (``success_rate`` among its keys) and every episode's record.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import sys
@@ -19,9 +23,10 @@ from typing import Any
 
 import gymnasium as gym
 
-import wmr_gym
 from wmr_gym.evaluation import METRICS, run_episode, summarize
 
+from .common import check_output_file, check_wmr_env, int_at_least
+from .normalization import find_stats
 from .policy import ModelLoadError, load_policy
 
 
@@ -65,24 +70,48 @@ def plot_trajectories(records, path: Path, title: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m agents.evaluate",
+        description=__doc__,
+        formatter_class=argparse.RawTextHelpFormatter,
+    )
     ap.add_argument("path", help="model .zip")
-    ap.add_argument("--env", required=True)
-    ap.add_argument("--episodes", type=int, default=100)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", default=None)
+    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRPointToPose-v0")
+    ap.add_argument("--episodes", type=int_at_least(1), default=100)
+    ap.add_argument("--seed", type=int_at_least(0), default=0, help="first episode's seed")
+    ap.add_argument("--json", default=None, help="write the summary and every episode here")
     ap.add_argument("--gif", default=None, help="write a GIF of the first episode")
     ap.add_argument("--png", default=None, help="write a PNG of the episodes' trajectories")
+    ap.add_argument(
+        "--no-normalize",
+        action="store_true",
+        help="run the model on raw observations, without VecNormalize statistics (only for a "
+        "model trained without them; by default missing statistics are an error)",
+    )
     args = ap.parse_args(argv)
-    if args.episodes < 1:
-        ap.error(f"--episodes must be >= 1, got {args.episodes}")
-    if args.env not in gym.registry:
-        ap.error(f"unknown env {args.env!r}; wmr_gym registers {wmr_gym.ENV_IDS}")
+    problem = check_wmr_env(args.env)
+    if problem:
+        ap.error(problem)
+    for flag, value in (("--json", args.json), ("--gif", args.gif), ("--png", args.png)):
+        problem = check_output_file(value, flag) if value else None
+        if problem:
+            ap.error(problem)
+    for flag, value, module in (("--gif", args.gif, "imageio"), ("--png", args.png, "matplotlib")):
+        if value and importlib.util.find_spec(module) is None:
+            ap.error(f"{flag} needs {module}, which is not installed")
     try:
-        policy = load_policy(args.path)
+        policy = load_policy(args.path, env=args.env, normalize=not args.no_normalize)
     except ModelLoadError as e:
         print(f"error: {e}", file=sys.stderr)
         raise SystemExit(2) from None
+    if args.no_normalize:
+        unused = find_stats(args.path, args.env)
+        if unused is not None:
+            print(
+                f"warning: --no-normalize: the model runs on raw observations although "
+                f"normalisation statistics {unused} are beside it",
+                file=sys.stderr,
+            )
     env = gym.make(args.env)
     try:
         from tqdm import tqdm
@@ -91,14 +120,28 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         def tqdm(x, **k):
             return x
 
-    records = [
-        run_episode(
-            env, policy, args.seed + i, name=Path(args.path).name, record_trajectory=bool(args.png)
-        )
-        for i in tqdm(range(args.episodes), desc=f"evaluating on {args.env}", file=sys.stderr)
-    ]
+    records = []
+    try:
+        for i in tqdm(range(args.episodes), desc=f"evaluating on {args.env}", file=sys.stderr):
+            records.append(
+                run_episode(
+                    env,
+                    policy,
+                    args.seed + i,
+                    name=Path(args.path).name,
+                    record_trajectory=bool(args.png),
+                )
+            )
+    except KeyboardInterrupt:
+        print(f"interrupted after {len(records)} episodes; nothing written", file=sys.stderr)
+        raise SystemExit(130) from None
     summary = summarize(records)
-    summary.update(env=args.env, model=str(args.path), seed=args.seed)
+    summary.update(
+        env=args.env,
+        model=str(args.path),
+        seed=args.seed,
+        statistics=policy.stats.source if policy.stats is not None else None,
+    )
     print(
         f"{args.env}: {args.episodes} episodes (seeds {args.seed}..{args.seed + args.episodes - 1})"
     )

@@ -2,11 +2,12 @@
 
     python -m agents.package RUN_DIR [--which final|best] [--episodes 100] [--seed 1000]
 
-Copies the run's model and VecNormalize statistics to ``agents/pretrained/<env>.zip`` and
-``<env>.vecnormalize.pkl``, evaluates it with :mod:`agents.evaluate` over ``--episodes`` seeded
-episodes (seeds ``seed ..``, disjoint from the training and evaluation-callback seeds), writes
-``<env>.json`` (the exact training command, seed, timesteps, wall time, throughput, and the
-evaluation summary) and regenerates ``agents/pretrained/README.md`` from every such file.
+Copies the run's model to ``agents/pretrained/<env>.zip`` and its VecNormalize statistics to
+``<env>.vecnormalize.npz`` (plain arrays, no pickle: :mod:`agents.normalization`), evaluates it
+with :mod:`agents.evaluate` over ``--episodes`` seeded episodes (seeds ``seed ..``, disjoint
+from the training and evaluation-callback seeds), writes ``<env>.json`` (the exact training
+command, seed, timesteps, wall time, throughput, and the evaluation summary) and regenerates
+``agents/pretrained/README.md`` from every such file.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ import re
 import shutil
 from pathlib import Path
 
-from .common import PRETRAINED_DIR, find_vecnormalize
+from .common import PRETRAINED_DIR
 from .evaluate import main as evaluate_main
+from .normalization import StatisticsError, describe_candidates, find_stats, load_stats, save_npz
 
 
 def render_readme(directory: Path) -> str:
@@ -31,7 +33,8 @@ def render_readme(directory: Path) -> str:
         "that script's record of the run (`<env>.json`), evaluated by `agents.evaluate` on seeded",
         "episodes disjoint from the training seeds. Load one with",
         "`agents.policy.load_policy('agents/pretrained/<env>.zip')` (the VecNormalize statistics",
-        "beside it are loaded too), or compare it with `python -m benchmarks.compare`.",
+        "beside it, `<env>.vecnormalize.npz`, plain arrays read without unpickling, are loaded",
+        "too), or compare it with `python -m benchmarks.compare`.",
         "",
         "| env | success rate (95% CI) | episodes (seeds) | model at timestep | run: timesteps, "
         "wall time, timesteps/s | seed | machine |",
@@ -74,13 +77,22 @@ def main(argv: list[str] | None = None) -> dict:
     summary = json.loads((run / "train_summary.json").read_text())
     env_id = summary["env"]
     model = run / (f"{env_id}.zip" if args.which == "final" else "best_model.zip")
-    stats = find_vecnormalize(model)
-    if not model.is_file() or stats is None:
-        raise SystemExit(f"{model} or its vecnormalize.pkl is missing")
+    if not model.is_file():
+        raise SystemExit(f"error: model {model} does not exist")
+    stats_path = find_stats(model, env_id)
+    if stats_path is None:
+        raise SystemExit(
+            f"error: no normalisation statistics for {model}: looked for "
+            f"{describe_candidates(model, env_id)}"
+        )
+    try:
+        stats = load_stats(stats_path)
+    except StatisticsError as e:
+        raise SystemExit(f"error: {e}") from None
     dest = Path(args.dest)
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, dest / f"{env_id}.zip")
-    shutil.copyfile(stats, dest / f"{env_id}.vecnormalize.pkl")
+    save_npz(stats, dest / f"{env_id}.vecnormalize.npz")
     model_steps = summary["num_timesteps"]
     if args.which == "best":  # the evaluation callback's pick: its best mean reward
         import numpy as np

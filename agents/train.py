@@ -4,21 +4,31 @@
         [--log-folder logs] [--vec-env dummy|subproc] [--trained-agent PATH]
 
 Hyperparameters come from ``agents/hyperparams/<algo>.yml`` keyed by env id (rl-zoo3's format);
-the command line overrides ``n_timesteps`` and ``n_envs``. Each run writes, in
+the command line overrides ``n_timesteps``, ``n_envs`` and, with ``-params KEY:VALUE``, any
+other. Every argument and hyperparameter is checked before anything is written (a bad one is a
+one-line error naming it, exit code 2), and so are the log folder's writability and, with
+``--trained-agent``, the model's spaces and statistics. Each run writes, in
 ``<log-folder>/<algo>/<env>_<k>/``: ``config.yml`` (the hyperparameters used), ``args.yml`` (the
-command-line arguments), ``command.txt``, TensorBoard logs, periodic checkpoints with their
-normalisation statistics, ``best_model.zip`` from the evaluation callback, and the final
-``<env>.zip`` with ``<env>/vecnormalize.pkl``. Ctrl-C saves the model and the statistics
-before exiting. ``--trained-agent`` resumes from a saved model (its statistics are loaded from
-beside it). In-process vector envs are the default (``--vec-env subproc`` for worker processes).
-The script prints the training throughput, timesteps/s from ``model.num_timesteps``.
+command-line arguments), ``command.txt``, TensorBoard logs, checkpoints in ``checkpoints/``
+(``model_<n>_steps.zip`` with ``model_vecnormalize_<n>_steps.npz``) every ``--save-freq``
+timesteps and at least every ``--checkpoint-minutes`` of wall time, ``best_model.zip`` (with
+``best_model.vecnormalize.npz``) from the evaluation callback, and the final ``<env>.zip`` with
+``<env>/vecnormalize.npz``. The statistics are plain arrays (``agents.normalization``), never
+pickles. Ctrl-C (or SIGTERM) saves the model and the statistics, then exits with 130 (143). A
+run that fails before its first training step leaves no folder behind. ``--trained-agent``
+resumes from a saved model (its statistics are found as ``agents.evaluate`` finds them).
+In-process vector envs are the default (``--vec-env subproc`` for worker processes). The script
+prints the training throughput, timesteps/s from ``model.num_timesteps``.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
+import math
 import shlex
+import shutil
 import signal
 import sys
 import time
@@ -27,25 +37,157 @@ from typing import Any
 
 import yaml
 
-from .common import find_vecnormalize, load_hyperparams, make_vec_env, parse_literal
+from .common import (
+    check_output_dir,
+    check_wmr_env,
+    finite_at_least,
+    int_at_least,
+    load_hyperparams,
+    make_vec_env,
+    parse_literal,
+)
+from .normalization import (
+    NormStats,
+    StatisticsError,
+    describe_candidates,
+    find_stats,
+    load_stats,
+    save_npz,
+)
 
-PPO_KEYS = {
-    "n_steps",
-    "batch_size",
-    "n_epochs",
-    "gamma",
-    "gae_lambda",
-    "learning_rate",
-    "ent_coef",
-    "vf_coef",
-    "clip_range",
-    "max_grad_norm",
-    "policy_kwargs",
-    "target_kl",
-    "use_sde",
-    "sde_sample_freq",
-    "normalize_advantage",
+VEC_NORMALIZE_KEYS = {"norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon"}
+RUN_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs"}
+
+
+class HyperparameterError(ValueError):
+    """A hyperparameter of the wrong type or out of range, named with where it came from."""
+
+
+def _int(v: Any, lo: int) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= lo
+
+
+def _num(v: Any, lo: float, hi: float = math.inf, strict: bool = False) -> bool:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        return False
+    return (v > lo if strict else v >= lo) and v <= hi
+
+
+def _schedule(v: Any) -> bool:
+    """A positive number, or rl-zoo3's ``lin_<initial>`` linear schedule."""
+    if isinstance(v, str) and v.startswith("lin_"):
+        try:
+            return _num(float(v[4:]), 0.0, strict=True)
+        except ValueError:
+            return False
+    return _num(v, 0.0, strict=True)
+
+
+# PPO keyword -> (check, what it must be)
+PPO_CHECKS: dict[str, tuple[Any, str]] = {
+    "n_steps": (lambda v: _int(v, 1), "an integer >= 1"),
+    "batch_size": (lambda v: _int(v, 1), "an integer >= 1"),
+    "n_epochs": (lambda v: _int(v, 1), "an integer >= 1"),
+    "gamma": (lambda v: _num(v, 0.0, 1.0), "a number in [0, 1]"),
+    "gae_lambda": (lambda v: _num(v, 0.0, 1.0), "a number in [0, 1]"),
+    "learning_rate": (_schedule, "a number > 0 or lin_<number>"),
+    "ent_coef": (lambda v: _num(v, 0.0), "a number >= 0"),
+    "vf_coef": (lambda v: _num(v, 0.0), "a number >= 0"),
+    "clip_range": (_schedule, "a number > 0 or lin_<number>"),
+    "max_grad_norm": (lambda v: _num(v, 0.0, strict=True), "a number > 0"),
+    "policy_kwargs": (lambda v: isinstance(v, dict), "a dict, e.g. dict(net_arch=[64, 64])"),
+    "target_kl": (lambda v: v is None or _num(v, 0.0, strict=True), "None or a number > 0"),
+    "use_sde": (lambda v: isinstance(v, bool), "True or False"),
+    "sde_sample_freq": (lambda v: _int(v, -1), "an integer >= -1"),
+    "normalize_advantage": (lambda v: isinstance(v, bool), "True or False"),
 }
+PPO_KEYS = set(PPO_CHECKS)
+PPO_POLICIES = {
+    "MlpPolicy",
+    "CnnPolicy",
+    "MultiInputPolicy",
+}  # stable_baselines3 PPO.policy_aliases
+
+
+def check_hyperparams(
+    hp: dict[str, Any], origin: dict[str, str]
+) -> tuple[int, int, dict, Any, dict[str, Any]]:
+    """``(n_envs, n_timesteps, env_kwargs, normalize, ppo_kwargs)``, or a HyperparameterError.
+
+    ``origin[key]`` says where a value came from (``-params n_steps:abc``, the yml file), and
+    every error names it with the value.
+    """
+
+    def bad(key: str, what: str) -> HyperparameterError:
+        return HyperparameterError(f"{origin.get(key, key)}: {key} must be {what}, got {hp[key]!r}")
+
+    unknown = set(hp) - PPO_KEYS - RUN_KEYS
+    if unknown:
+        return_keys = ", ".join(sorted(PPO_KEYS | RUN_KEYS))
+        key = sorted(unknown)[0]
+        raise HyperparameterError(
+            f"{origin.get(key, key)}: unknown hyperparameter(s) {sorted(unknown)}; "
+            f"known: {return_keys}"
+        )
+    for key in RUN_KEYS - {"policy"}:
+        if key not in hp:
+            raise HyperparameterError(f"hyperparameters lack {key!r}")
+    values = {k: parse_literal_or_keep(v) for k, v in hp.items()}
+    hp = {**hp, **values}
+    if not _int(hp["n_envs"], 1):
+        raise bad("n_envs", "an integer >= 1")
+    nt = hp["n_timesteps"]
+    if isinstance(nt, float) and math.isfinite(nt) and nt.is_integer():
+        nt = int(nt)
+    if not _int(nt, 1):
+        raise bad("n_timesteps", "an integer >= 1")
+    policy = hp.get("policy", "MlpPolicy")
+    if policy not in PPO_POLICIES:
+        raise bad("policy", f"one of {sorted(PPO_POLICIES)}")
+    env_kwargs = hp["env_kwargs"] if hp["env_kwargs"] is not None else {}
+    if not isinstance(env_kwargs, dict):
+        raise bad("env_kwargs", "a dict of env options")
+    normalize = hp["normalize"]
+    if isinstance(normalize, dict):
+        extra = set(normalize) - VEC_NORMALIZE_KEYS
+        if extra:
+            raise bad("normalize", f"True, False or a dict of {sorted(VEC_NORMALIZE_KEYS)}")
+    elif not isinstance(normalize, bool):
+        raise bad("normalize", "True, False or a dict of VecNormalize arguments")
+    ppo_kwargs = {}
+    for key, (ok, what) in PPO_CHECKS.items():
+        if key in hp:
+            if not ok(hp[key]):
+                raise bad(key, what)
+            ppo_kwargs[key] = hp[key]
+    n_steps = ppo_kwargs.get("n_steps", 2048)
+    if n_steps * hp["n_envs"] < 2:
+        raise bad("n_steps", f"such that n_steps * n_envs > 1 (n_envs is {hp['n_envs']})")
+    if ppo_kwargs.get("normalize_advantage", True) and ppo_kwargs.get("batch_size", 64) < 2:
+        raise bad("batch_size", "> 1 when advantages are normalised")
+    for key in ("learning_rate", "clip_range"):
+        v = ppo_kwargs.get(key)
+        if isinstance(v, str):  # rl-zoo3's lin_<x>: from x down to 0 over the run
+            ppo_kwargs[key] = _linear(float(v[4:]))
+    return hp["n_envs"], nt, env_kwargs, normalize, ppo_kwargs
+
+
+class _linear:
+    """A picklable linear schedule (SB3 saves schedules with the model)."""
+
+    def __init__(self, initial: float):
+        self.initial = initial
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
+
+
+def parse_literal_or_keep(value: Any) -> Any:
+    """:func:`parse_literal` where it parses; the text itself where it does not."""
+    try:
+        return parse_literal(value)
+    except (ValueError, SyntaxError, TypeError):
+        return value
 
 
 def next_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
@@ -60,11 +202,17 @@ def next_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--env", required=True, help="a registered env id, e.g. WMRWallFollow-v0")
+    ap = argparse.ArgumentParser(
+        prog="python -m agents.train",
+        description=__doc__,
+        formatter_class=argparse.RawTextHelpFormatter,
+    )
+    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v0")
     ap.add_argument("--algo", default="ppo", choices=["ppo"])
-    ap.add_argument("-n", "--n-timesteps", type=int, default=None, help="override n_timesteps")
-    ap.add_argument("--n-envs", type=int, default=None, help="override n_envs")
+    ap.add_argument(
+        "-n", "--n-timesteps", type=int_at_least(1), default=None, help="override n_timesteps"
+    )
+    ap.add_argument("--n-envs", type=int_at_least(1), default=None, help="override n_envs")
     ap.add_argument(
         "-params",
         "--hyperparams",
@@ -73,33 +221,44 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY:VALUE",
         help="override hyperparameters, rl-zoo3 style (e.g. learning_rate:1e-4)",
     )
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int_at_least(0), default=0)
     ap.add_argument("-f", "--log-folder", default="logs")
     ap.add_argument("-conf", "--conf-file", default=None, help="hyperparameter yml (default ours)")
     ap.add_argument("--vec-env", choices=["dummy", "subproc"], default="dummy")
     ap.add_argument("-i", "--trained-agent", default=None, help="resume from this model .zip")
-    ap.add_argument("--eval-freq", type=int, default=25_000, help="timesteps between evaluations")
-    ap.add_argument("--eval-episodes", type=int, default=20)
-    ap.add_argument("--save-freq", type=int, default=100_000, help="timesteps between checkpoints")
+    ap.add_argument(
+        "--eval-freq", type=int_at_least(1), default=25_000, help="timesteps between evaluations"
+    )
+    ap.add_argument("--eval-episodes", type=int_at_least(1), default=20)
+    ap.add_argument(
+        "--save-freq", type=int_at_least(1), default=100_000, help="timesteps between checkpoints"
+    )
+    ap.add_argument(
+        "--checkpoint-minutes",
+        type=finite_at_least(0.0, strict=True),
+        default=2.0,
+        help="also checkpoint when this much wall time has passed since the last checkpoint "
+        "(a killed run loses at most this much)",
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--device", default="cpu")
     ap.add_argument(
         "--bc-transitions",
-        type=int,
+        type=int_at_least(0),
         default=0,
         help="warm start: imitate the env's classical controller on this many "
         "transitions before PPO (0: off; see agents/bc.py)",
     )
-    ap.add_argument("--bc-epochs", type=int, default=10)
+    ap.add_argument("--bc-epochs", type=int_at_least(1), default=10)
     ap.add_argument(
         "--bc-noise",
-        type=float,
+        type=finite_at_least(0.0),
         default=0.1,
         help="std of the noise added to the demonstrator's executed actions",
     )
     ap.add_argument(
         "--actor-warmup",
-        type=int,
+        type=int_at_least(0),
         default=50_000,
         help="with --bc-transitions: timesteps of PPO with the actor frozen",
     )
@@ -112,48 +271,158 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def save_model(model: Any, path: Path) -> None:
+    """``model.save`` through a temporary file: a kill mid-save leaves the old file whole."""
+    buf = io.BytesIO()
+    model.save(buf)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(buf.getvalue())
+    tmp.replace(path)
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    args = build_parser().parse_args(argv)
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    problem = check_wmr_env(args.env)
+    if problem:
+        ap.error(f"--env: {problem}")
+    problem = check_output_dir(args.log_folder, "--log-folder")
+    if problem:
+        ap.error(problem)
+    try:
+        hp = load_hyperparams(args.algo, args.env, args.conf_file)
+    except (FileNotFoundError, KeyError, yaml.YAMLError) as e:
+        ap.error(f"-conf {args.conf_file or 'default'}: {e.args[0] if e.args else e}")
+    conf = args.conf_file or f"agents/hyperparams/{args.algo}.yml"
+    origin = {k: f"{conf} ({args.env})" for k in hp}
+    if args.n_timesteps is not None:
+        hp["n_timesteps"], origin["n_timesteps"] = args.n_timesteps, "--n-timesteps"
+    if args.n_envs is not None:
+        hp["n_envs"], origin["n_envs"] = args.n_envs, "--n-envs"
+    for item in args.hyperparams:
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            ap.error(f"-params takes KEY:VALUE, got {item!r}")
+        hp[key], origin[key] = value, f"-params {item}"
+    try:
+        n_envs, n_timesteps, env_kwargs, normalize, ppo_kwargs = check_hyperparams(hp, origin)
+    except HyperparameterError as e:
+        ap.error(str(e))
+    hp = {k: parse_literal_or_keep(v) for k, v in hp.items()}
+
     import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import (
-        BaseCallback,
-        CallbackList,
-        CheckpointCallback,
-        EvalCallback,
-    )
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+
+    from .policy import ModelLoadError, SpaceMismatchError, check_spaces
+
+    entry = args.env if ":" in args.env else f"wmr_gym:{args.env}"
+    try:  # the env options are the env's to check; here only so that they fail early
+        probe = gym.make(entry, **env_kwargs)
+    except (TypeError, ValueError) as e:
+        ap.error(f"env_kwargs {env_kwargs!r} for {args.env}: {e}")
+    resume_stats: NormStats | None = None
+    if args.trained_agent:
+        path = Path(args.trained_agent)
+        if not path.is_file():
+            ap.error(f"--trained-agent {path} does not exist")
+        try:
+            loaded = PPO.load(str(path), device=args.device)
+        except Exception as e:  # damaged or foreign archives raise nearly anything
+            ap.error(f"--trained-agent {path} could not be loaded as a PPO model: {e}")
+        try:
+            warning = check_spaces(loaded, probe, str(path), args.env)
+        except SpaceMismatchError as e:
+            ap.error(f"--trained-agent: {e}")
+        if warning:
+            print(f"warning: {warning}", file=sys.stderr)
+        del loaded
+        if normalize:
+            stats_path = find_stats(path, args.env)
+            if stats_path is None:
+                ap.error(
+                    f"--trained-agent {path}: no normalisation statistics; looked for "
+                    f"{describe_candidates(path, args.env)}"
+                )
+            try:
+                resume_stats = load_stats(stats_path)
+            except (StatisticsError, ModelLoadError) as e:
+                ap.error(f"--trained-agent: {e}")
+            want = tuple(probe.observation_space.shape or ())
+            if resume_stats.obs_mean.shape != want:
+                ap.error(
+                    f"--trained-agent: statistics {stats_path} are for observations of shape "
+                    f"{resume_stats.obs_mean.shape}, {args.env}'s are {want}"
+                )
+    probe.close()
+
+    torch.set_num_threads(1)
+    base_existed = (Path(args.log_folder) / args.algo).is_dir()
+    run = next_run_dir(Path(args.log_folder), args.algo, args.env)
+    started = {"learning": False}
+
+    def discard_run() -> None:
+        """A run that never trained is no run: leave nothing behind."""
+        shutil.rmtree(run, ignore_errors=True)
+        if not base_existed:
+            try:
+                run.parent.rmdir()
+                if not any(Path(args.log_folder).iterdir()):
+                    Path(args.log_folder).rmdir()
+            except OSError:
+                pass
+
+    try:
+        return _train(
+            args,
+            argv,
+            hp,
+            run,
+            started,
+            n_envs,
+            n_timesteps,
+            env_kwargs,
+            normalize,
+            ppo_kwargs,
+            resume_stats,
+            PPO,
+            BaseCallback,
+            CallbackList,
+            EvalCallback,
+        )
+    except KeyboardInterrupt:
+        if started["learning"]:
+            raise
+        discard_run()
+        print(f"interrupted before training started; removed {run}", file=sys.stderr)
+        raise SystemExit(130) from None
+    except BaseException:
+        if not started["learning"]:
+            discard_run()
+        raise
+
+
+def _train(
+    args,
+    argv,
+    hp,
+    run,
+    started,
+    n_envs,
+    n_timesteps,
+    env_kwargs,
+    normalize,
+    ppo_kwargs,
+    resume_stats,
+    PPO,
+    BaseCallback,
+    CallbackList,
+    EvalCallback,
+) -> dict[str, Any]:
     from stable_baselines3.common.vec_env import VecNormalize
 
-    import wmr_gym  # noqa: F401
-
-    if args.env not in gym.registry:
-        raise SystemExit(f"unknown env id {args.env!r}; registered wmr_gym ids: {wmr_gym.ENV_IDS}")
-    hp = load_hyperparams(args.algo, args.env, args.conf_file)
-    if args.n_timesteps is not None:
-        if args.n_timesteps < 1:
-            raise SystemExit(f"--n-timesteps must be >= 1, got {args.n_timesteps}")
-        hp["n_timesteps"] = args.n_timesteps
-    if args.n_envs is not None:
-        hp["n_envs"] = args.n_envs
-    for item in args.hyperparams:
-        key, sep, value = item.partition(":")
-        if not sep:
-            raise SystemExit(f"--hyperparams takes KEY:VALUE, got {item!r}")
-        try:
-            hp[key] = parse_literal(value)
-        except (ValueError, SyntaxError):
-            hp[key] = value
-    n_envs, n_timesteps = int(hp["n_envs"]), int(float(hp["n_timesteps"]))
-    env_kwargs = parse_literal(hp.get("env_kwargs", {})) or {}
-    normalize = parse_literal(hp.get("normalize", False))
-    ppo_kwargs = {k: parse_literal(v) for k, v in hp.items() if k in PPO_KEYS}
-    unknown = set(hp) - PPO_KEYS - {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs"}
-    if unknown:
-        raise SystemExit(f"unknown hyperparameters for {args.env}: {sorted(unknown)}")
-
-    run = next_run_dir(Path(args.log_folder), args.algo, args.env)
-    (run / "config.yml").write_text(yaml.safe_dump(hp, sort_keys=True))
+    (run / "config.yml").write_text(yaml.safe_dump(_plain(hp), sort_keys=True))
     (run / "args.yml").write_text(yaml.safe_dump(vars(args), sort_keys=True))
     (run / "command.txt").write_text(
         " ".join(
@@ -167,17 +436,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
         + "\n"
     )
-    torch.set_num_threads(1)
 
     venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, subproc=args.vec_env == "subproc")
     eval_env = make_vec_env(args.env, 1, args.seed + 10_000, env_kwargs)
     if normalize:
         norm = normalize if isinstance(normalize, dict) else {}
-        if args.trained_agent:
-            stats = find_vecnormalize(Path(args.trained_agent))
-            if stats is None:
-                raise SystemExit(f"no vecnormalize.pkl found beside {args.trained_agent}")
-            venv = VecNormalize.load(str(stats), venv)
+        if resume_stats is not None:
+            venv = resume_stats.to_vecnormalize(venv)
         else:
             venv = VecNormalize(venv, **norm)
         eval_env = VecNormalize(
@@ -188,10 +453,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
 
     if args.trained_agent:
-        path = Path(args.trained_agent)
-        if not path.is_file():
-            raise SystemExit(f"--trained-agent {path} does not exist")
-        model = PPO.load(str(path), env=venv, device=args.device, tensorboard_log=str(run / "tb"))
+        model = PPO.load(
+            str(args.trained_agent),
+            env=venv,
+            device=args.device,
+            tensorboard_log=str(run / "tb"),
+        )
     else:
         model = PPO(
             hp.get("policy", "MlpPolicy"),
@@ -217,6 +484,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"behaviour cloning: {bc_info}", file=sys.stderr)
         (run / "bc.json").write_text(json.dumps(bc_info, indent=2))
 
+    def save_stats(path: Path) -> None:
+        if normalize:
+            save_npz(NormStats.from_vecnormalize(venv, source=str(path)), path)
+
     class SyncNorm(EvalCallback):
         """Evaluation with the training env's current normalisation statistics."""
 
@@ -229,18 +500,42 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         """On a new best evaluation, save the statistics the best model was evaluated with."""
 
         def _on_step(self) -> bool:
-            if normalize:
-                venv.save(str(run / "best_model.vecnormalize.pkl"))
+            save_stats(run / "best_model.vecnormalize.npz")
+            return True
+
+    class Checkpoints(BaseCallback):
+        """Model and statistics every ``save_freq`` timesteps and every ``minutes`` of wall time."""
+
+        def __init__(self, save_freq: int, minutes: float):
+            super().__init__()
+            self.save_freq, self.seconds = save_freq, 60.0 * minutes
+            self.folder = run / "checkpoints"
+
+        def _on_training_start(self) -> None:
+            self.last_steps, self.last_time = self.num_timesteps, time.monotonic()
+
+        def _on_step(self) -> bool:
+            now = time.monotonic()
+            if (
+                self.num_timesteps - self.last_steps >= self.save_freq
+                or now - self.last_time >= self.seconds
+            ):
+                self.folder.mkdir(exist_ok=True)
+                n = self.num_timesteps
+                save_model(self.model, self.folder / f"model_{n}_steps.zip")
+                save_stats(self.folder / f"model_vecnormalize_{n}_steps.npz")
+                self.last_steps, self.last_time = n, now
+            return True
+
+    class Started(BaseCallback):
+        def _on_step(self) -> bool:
+            started["learning"] = True
             return True
 
     per_env = max(1, args.eval_freq // n_envs)
-    callbacks = [
-        CheckpointCallback(
-            max(1, args.save_freq // n_envs),
-            str(run / "checkpoints"),
-            name_prefix="model",
-            save_vecnormalize=bool(normalize),
-        ),
+    callbacks: list[Any] = [
+        Started(),
+        Checkpoints(args.save_freq, args.checkpoint_minutes),
         SyncNorm(
             eval_env,
             best_model_save_path=str(run),
@@ -256,24 +551,24 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     final = run / f"{args.env}.zip"
 
     def save() -> None:
-        model.save(str(final))
+        save_model(model, final)
         if normalize:
             (run / args.env).mkdir(exist_ok=True)
-            venv.save(str(run / args.env / "vecnormalize.pkl"))
+            save_stats(run / args.env / "vecnormalize.npz")
 
-    # Ctrl-C: a KeyboardInterrupt raised inside pymunk's C callbacks would be swallowed there,
-    # so the handler only raises a flag, and a callback stops training at the next step
-    stop = {"requested": False}
+    # Ctrl-C / SIGTERM: a KeyboardInterrupt raised inside pymunk's C callbacks would be swallowed
+    # there, so the handler only raises a flag, and a callback stops training at the next step
+    stop: dict[str, int | None] = {"signal": None}
 
-    def on_sigint(signum, frame):
-        stop["requested"] = True
+    def on_signal(signum, frame):
+        stop["signal"] = signum
 
     class StopOnSignal(BaseCallback):
         def _on_step(self) -> bool:
-            return not stop["requested"]
+            return stop["signal"] is None
 
     callbacks.append(StopOnSignal())
-    previous_handler = signal.signal(signal.SIGINT, on_sigint)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     t0, start_steps = time.perf_counter(), model.num_timesteps
     interrupted = False
     try:
@@ -286,12 +581,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
     except KeyboardInterrupt:
         interrupted = True
+        stop["signal"] = stop["signal"] or signal.SIGINT
     finally:
-        signal.signal(signal.SIGINT, previous_handler)
-        interrupted = interrupted or stop["requested"]
-        if interrupted:
-            print("interrupted: saving the model and normalisation statistics", file=sys.stderr)
-        save()
+        for s, h in previous.items():
+            signal.signal(s, h)
+        interrupted = interrupted or stop["signal"] is not None
+        if started["learning"]:
+            if interrupted:
+                print("interrupted: saving the model and normalisation statistics", file=sys.stderr)
+            save()
     wall = time.perf_counter() - t0
     done = model.num_timesteps - start_steps
     summary = {
@@ -314,7 +612,22 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     venv.close()
     eval_env.close()
+    if interrupted:
+        code = 128 + int(stop["signal"] or signal.SIGINT)
+        print(f"interrupted: model and statistics saved in {run}; exit {code}", file=sys.stderr)
+        raise SystemExit(code)
     return summary
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with schedules and other objects as text, for ``yaml.safe_dump``."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return str(value)
 
 
 if __name__ == "__main__":

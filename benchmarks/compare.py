@@ -201,6 +201,72 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
     return names
 
 
+BASELINE_VARIANTS = ("thesis", "uniform", "time_optimal")
+POINT_TO_POSE_ONLY = ("baseline:uniform", "baseline:time_optimal", "kanayama")
+
+
+def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse, before any episode runs, what would give a wrong or empty benchmark (exit 2).
+
+    Seeds must be >= 0, envs wmr_gym's, ``--out`` writable. A named controller must apply to
+    every env named with ``--env`` and to at least one env of the run: an unknown
+    ``baseline:`` variant, ``kanayama`` or a non-thesis scaling on wall following only, and an
+    ``sb3:``/``ppo`` model whose spaces or statistics do not fit an env of the run (loaded with
+    :func:`agents.policy.load_policy`, as the benchmark loads it) are errors. With the default
+    envs a point-to-pose-only controller is skipped on wall following, with a note.
+    """
+    from agents.common import check_output_dir, check_wmr_env
+
+    if args.seed < 0:
+        ap.error(f"argument --seed: must be >= 0, got {args.seed}")
+    envs = args.envs or list(wmr_gym.ENV_IDS)
+    for e in envs:
+        problem = check_wmr_env(e)
+        if problem:
+            ap.error(f"--env: {problem}")
+    problem = check_output_dir(args.out, "--out")
+    if problem:
+        ap.error(problem)
+    for spec in args.controllers or []:
+        name = spec
+        if spec.startswith("baseline:"):
+            variant = spec.split(":", 1)[1]
+            if variant not in BASELINE_VARIANTS:
+                ap.error(
+                    f"--controller {spec!r}: unknown baseline variant {variant!r}; use "
+                    + ", ".join(["baseline"] + [f"baseline:{v}" for v in BASELINE_VARIANTS[1:]])
+                )
+            name = "baseline" if variant == "thesis" else spec
+        elif spec not in ("baseline", "kanayama", "ppo") and ":" not in spec:
+            ap.error(
+                f"--controller: unknown controller {spec!r}: use baseline[:uniform|:time_optimal], "
+                "kanayama, ppo, sb3:PATH or module:Class"
+            )
+        if name in POINT_TO_POSE_ONLY:
+            fits = [e for e in envs if e.split(":")[-1].startswith("WMRPointToPose")]
+            misfits = [e for e in envs if e not in fits]
+            if not fits or (misfits and args.envs):
+                ap.error(
+                    f"--controller {spec!r} applies to point to pose only, not to "
+                    f"{', '.join(misfits)}; use --env WMRPointToPose-v0"
+                )
+            for e in misfits:
+                print(
+                    f"note: controller {spec!r} does not apply to {e}; skipped there",
+                    file=sys.stderr,
+                )
+        if spec == "ppo" or spec.startswith("sb3:"):
+            from agents.policy import ModelLoadError, load_policy
+
+            for e in envs:
+                path = PRETRAINED / f"{e.split(':')[-1]}.zip" if spec == "ppo" else Path(spec[4:])
+                try:
+                    load_policy(path, env=e)
+                except ModelLoadError as err:
+                    hint = "" if args.envs else " (name the env it is for with --env)"
+                    ap.error(f"--controller {spec!r} on {e}: {err}{hint}")
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--episodes", type=int, default=20, help="seeded episodes per env")
@@ -223,6 +289,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
+    validate_args(ap, args)
     if args.episodes < 1:
         ap.error(f"--episodes must be >= 1, got {args.episodes}")
     envs = args.envs or list(wmr_gym.ENV_IDS)

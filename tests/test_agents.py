@@ -58,12 +58,15 @@ def test_training_smoke_writes_a_complete_run(trained):
         "args.yml",
         "command.txt",
         "WMRPointToPose-v0.zip",
-        "WMRPointToPose-v0/vecnormalize.pkl",
+        "WMRPointToPose-v0/vecnormalize.npz",
         "best_model.zip",
+        "best_model.vecnormalize.npz",
         "train_summary.json",
     ):
         assert (run / f).is_file(), f
     assert list((run / "checkpoints").glob("model_*_steps.zip"))
+    assert list((run / "checkpoints").glob("model_vecnormalize_*_steps.npz"))
+    assert not list(run.rglob("*.pkl"))  # no statistics that would run code on load
     assert list((run / "tb").iterdir())  # TensorBoard logs
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["num_timesteps"] == 512 and summary["timesteps_per_s"] > 0
@@ -73,12 +76,18 @@ def test_training_smoke_writes_a_complete_run(trained):
 def test_save_load_round_trip_acts_like_the_model(trained):
     tmp, _ = trained
     path = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v0.zip"
-    pol = load_policy(path)
-    assert pol.obs_rms is not None  # the normalisation statistics came along
+    pol = load_policy(path, env="WMRPointToPose-v0")
+    assert pol.stats is not None and pol.stats.source.endswith("vecnormalize.npz")
     env = gym.make("WMRPointToPose-v0")
     obs, _ = env.reset(seed=0)
+    # the npz statistics normalise exactly as SB3's VecNormalize does with them
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    vn = pol.stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v0")]))
+    assert not np.allclose(vn.normalize_obs(obs), obs)  # it does change the observation
+    np.testing.assert_array_equal(pol._normalize(obs), vn.normalize_obs(obs).astype(np.float32))
     a1, _ = pol.predict(obs)
-    a2, _ = pol.model.predict(pol._normalize(obs), deterministic=True)
+    a2, _ = pol.model.predict(vn.normalize_obs(obs), deterministic=True)
     np.testing.assert_array_equal(a1, a2)
     assert env.action_space.contains(np.clip(a1, -1, 1).astype(np.float32))
 
@@ -163,6 +172,10 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
         str(tmp_path),
         "--eval-freq",
         "100000000",
+        "--save-freq",
+        "100000000",
+        "--checkpoint-minutes",
+        "0.02",
         "--no-progress",
     ]
     proc = subprocess.Popen(
@@ -180,11 +193,19 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+    assert proc.returncode == 130, err[-2000:]
     assert "interrupted" in err
     assert (run / "WMRWallFollow-v0.zip").is_file()
-    assert (run / "WMRWallFollow-v0" / "vecnormalize.pkl").is_file()
+    assert (run / "WMRWallFollow-v0" / "vecnormalize.npz").is_file()
     assert json.loads((run / "train_summary.json").read_text())["interrupted"] is True
-    load_policy(run / "WMRWallFollow-v0.zip")
+    load_policy(run / "WMRWallFollow-v0.zip", env="WMRWallFollow-v0")
+    # --checkpoint-minutes 0.02 (1.2 s): wall-clock checkpoints although --save-freq is never hit
+    ckpts = sorted((run / "checkpoints").glob("model_*_steps.zip"))
+    assert ckpts, "no wall-clock checkpoint in 4 s of training"
+    pol = load_policy(ckpts[-1], env="WMRWallFollow-v0")  # its statistics beside it
+    assert pol.stats.source.endswith(
+        ckpts[-1].stem.replace("model_", "model_vecnormalize_") + ".npz"
+    )
 
 
 def test_hyperparameters_in_rl_zoo_format():
@@ -202,7 +223,9 @@ def test_shipped_pretrained_policy_loads_and_acts(env_id):
     path = ROOT / "agents" / "pretrained" / f"{env_id}.zip"
     if not path.is_file():
         pytest.skip(f"no shipped policy {path.name}")
-    pol = load_policy(path)
+    pol = load_policy(path, env=env_id)
+    assert pol.stats.source == str(path.with_suffix(".vecnormalize.npz"))
+    assert not list(path.parent.glob("*.pkl"))  # shipped statistics cannot run code
     env = gym.make(env_id)
     obs, _ = env.reset(seed=0)
     a, _ = pol.predict(obs)
@@ -233,14 +256,16 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
     assert cfg["learning_rate"] == 1e-4 and cfg["n_epochs"] == 2
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["behaviour_cloning"]["transitions"] == 600
-    import pickle
+    # --freeze-normalization: after 512 PPO steps the saved statistics are still those of the
+    # demonstrations (the same 600 transitions, collected again here)
+    from agents.bc import collect
+    from agents.normalization import load_npz
 
-    with open(run / "WMRPointToPose-v0" / "vecnormalize.pkl", "rb") as f:
-        assert pickle.load(f).training is False  # statistics kept as the demonstrations set them
-    import pickle
-
-    with open(run / "WMRPointToPose-v0" / "vecnormalize.pkl", "rb") as f:
-        assert pickle.load(f).training is False  # statistics kept as the demonstrations set them
+    obs, _, _ = collect("WMRPointToPose-v0", 600, {}, noise=0.1, progress=False)
+    stats = load_npz(run / "WMRPointToPose-v0" / "vecnormalize.npz")
+    np.testing.assert_allclose(stats.obs_mean, obs.mean(0), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(stats.obs_var, obs.var(0) + 1e-8, rtol=1e-5, atol=1e-6)
+    assert stats.obs_count == 600
 
 
 def test_cloned_policy_imitates_the_demonstrator():
@@ -262,3 +287,75 @@ def test_cloned_policy_imitates_the_demonstrator():
     mse = pretrain(model, venv, obs, act, epochs=20)
     assert mse < 0.2 * before
     np.testing.assert_allclose(venv.obs_rms.mean, obs.mean(0), rtol=1e-5, atol=1e-6)
+
+
+def _shipped(env_id):
+    path = ROOT / "agents" / "pretrained" / f"{env_id}.zip"
+    if not path.is_file():
+        pytest.skip(f"no shipped policy {path.name}")
+    return path
+
+
+def _vecnormalize_pickle(stats, path):
+    """Write ``stats`` as SB3 and rl-zoo3 do: a pickled VecNormalize."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    vn = stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v0")]))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    vn.save(str(path))
+
+
+def test_statistics_found_in_rl_zoo3_and_sb3_layouts(tmp_path):
+    """rl-zoo3: <run>/<env>.zip, <run>/best_model.zip, <run>/rl_model_<n>_steps.zip, all with
+    <run>/<env>/vecnormalize.pkl; SB3 CheckpointCallback: <prefix>_vecnormalize_<n>_steps.pkl."""
+    import shutil
+
+    src = _shipped("WMRPointToPose-v0")
+    shipped = load_policy(src, env="WMRPointToPose-v0")
+    obs = gym.make("WMRPointToPose-v0").reset(seed=5)[0]
+    want = shipped.predict(obs)[0]
+    run = tmp_path / "ppo" / "WMRPointToPose-v0_1"
+    _vecnormalize_pickle(shipped.stats, run / "WMRPointToPose-v0" / "vecnormalize.pkl")
+    for name in ("WMRPointToPose-v0.zip", "best_model.zip", "rl_model_4000_steps.zip"):
+        shutil.copyfile(src, run / name)
+        pol = load_policy(run / name, env="WMRPointToPose-v0")
+        assert pol.stats.source == str(run / "WMRPointToPose-v0" / "vecnormalize.pkl"), name
+        np.testing.assert_array_equal(pol.predict(obs)[0], want)
+    # without the env id, the one <run>/*/vecnormalize.pkl is found for best_model.zip
+    assert load_policy(run / "best_model.zip").stats.source.endswith("vecnormalize.pkl")
+    ckpt = tmp_path / "sb3" / "rl_model_500_steps.zip"
+    ckpt.parent.mkdir()
+    shutil.copyfile(src, ckpt)
+    _vecnormalize_pickle(shipped.stats, ckpt.parent / "rl_model_vecnormalize_500_steps.pkl")
+    (ckpt.parent / "vec_normalize.pkl").write_bytes(b"must not be picked over the checkpoint's")
+    pol = load_policy(ckpt, env="WMRPointToPose-v0")
+    assert pol.stats.source.endswith("rl_model_vecnormalize_500_steps.pkl")
+    np.testing.assert_array_equal(pol.predict(obs)[0], want)
+
+
+def test_statistics_of_another_shape_are_refused(tmp_path):
+    import shutil
+
+    from agents.normalization import load_npz, save_npz
+
+    model = tmp_path / "WMRPointToPose-v0.zip"
+    shutil.copyfile(_shipped("WMRPointToPose-v0"), model)
+    wf = load_npz(ROOT / "agents" / "pretrained" / "WMRWallFollow-v0.vecnormalize.npz")
+    save_npz(wf, tmp_path / "WMRPointToPose-v0.vecnormalize.npz")
+    with pytest.raises(ModelLoadError, match=r"shape \(11,\).*\(16,\)"):
+        load_policy(model)
+
+
+def test_shipped_point_to_pose_policy_needs_its_statistics():
+    """The issue's silent failure: without its statistics the policy fails; with them it works."""
+    from wmr_gym.evaluation import run_episode
+
+    path = _shipped("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v0")
+    seeds = (1000, 1001, 1002)  # the shipped evaluation's seeds: 99% success there
+    normal = load_policy(path, env=env)
+    raw = load_policy(path, env=env, normalize=False)
+    assert raw.stats is None
+    ok = [run_episode(env, normal, s).success for s in seeds]
+    ok_raw = [run_episode(env, raw, s).success for s in seeds]
+    assert sum(ok) >= 2 and sum(ok_raw) == 0, (ok, ok_raw)

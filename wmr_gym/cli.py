@@ -1,7 +1,9 @@
 """``wmr-gym`` console script: ``wmr-gym benchmark|thesis|step-rate|train|evaluate [args]``.
 
 Each subcommand runs the matching script (``benchmarks.compare``, ``benchmarks.thesis``,
-``benchmarks.step_rate``, ``agents.train``, ``agents.evaluate``) with the remaining arguments.
+``benchmarks.step_rate``, ``agents.train``, ``agents.evaluate``) with the remaining arguments,
+and exits with its exit code: 0 on success, 2 for a bad command line (a missing or unknown
+subcommand included), 130 when interrupted by Ctrl-C.
 """
 
 from __future__ import annotations
@@ -18,16 +20,30 @@ COMMANDS = {
 }
 
 
+def usage() -> str:
+    lines = ["usage: wmr-gym {" + ",".join(COMMANDS) + "} [args...]", ""]
+    lines += [f"  {name:10s} python -m {mod}" for name, mod in COMMANDS.items()]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0] in ("-h", "--help"):
-        print("usage: wmr-gym {" + ",".join(COMMANDS) + "} [args...]\n")
-        for name, mod in COMMANDS.items():
-            print(f"  {name:10s} python -m {mod}")
+    if args and args[0] in ("-h", "--help"):
+        print(usage())
         return
-    if args[0] not in COMMANDS:
-        raise SystemExit(f"wmr-gym: unknown command {args[0]!r}; choose from {', '.join(COMMANDS)}")
-    importlib.import_module(COMMANDS[args[0]]).main(args[1:])
+    if not args or args[0] not in COMMANDS:
+        what = "no command given" if not args else f"unknown command {args[0]!r}"
+        print(
+            f"{usage()}\n\nwmr-gym: error: {what}; choose from {', '.join(COMMANDS)}",
+            file=sys.stderr,
+        )
+        raise SystemExit(2)
+    module = importlib.import_module(COMMANDS[args[0]])
+    try:
+        module.main(args[1:])
+    except KeyboardInterrupt:
+        print(f"wmr-gym {args[0]}: interrupted", file=sys.stderr)
+        raise SystemExit(130) from None
 
 
 if __name__ == "__main__":

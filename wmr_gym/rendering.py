@@ -2,12 +2,18 @@
 
 Draws walls, the robot body with its driven wheels and castors, sonar beams and echoes, the goal
 pose or the reference line, and the true (blue) and dead-reckoned (orange) trails.
+
+pygame has one display per process. Human-mode renderers share it: each draws into its own
+surface and shows it in the one window; the display is shut down when the last human-mode
+renderer is closed, never while another still uses it. ``rgb_array`` rendering draws on an
+off-screen surface and never touches the display or the process's environment (no
+``SDL_VIDEODRIVER`` is set).
 """
 
 from __future__ import annotations
 
 import math
-import os
+import weakref
 from typing import Any
 
 import numpy as np
@@ -24,6 +30,9 @@ BEAM = (200, 60, 60)
 GOAL = (30, 160, 60)
 
 
+_HUMAN_RENDERERS: weakref.WeakSet = weakref.WeakSet()  # open human renderers sharing the display
+
+
 class Renderer:
     def __init__(self, mode: str, fps: int) -> None:
         try:
@@ -36,14 +45,10 @@ class Renderer:
         self.mode = mode
         self.fps = fps
         self.window: Any = None
+        self._open = False
         if mode == "human":
-            pygame.display.init()
-            self.window = pygame.display.set_mode((SIZE, SIZE))
-            pygame.display.set_caption("wmr_gym")
+            self._attach_display()
             self.clock = pygame.time.Clock()
-        else:
-            os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-            self.window = None
         self.surf = pygame.Surface((SIZE, SIZE))
         self._view: Any = None
 
@@ -80,6 +85,8 @@ class Renderer:
                 pg.draw.lines(s, col, False, [self._px(*p) for p in trail[-2000:]], 2)
         self._robot(env)
         if self.mode == "human":
+            if not self._open or not pg.display.get_init() or pg.display.get_surface() is None:
+                self._attach_display()  # after close(), or if someone else shut the display
             pg.event.pump()
             self.window.blit(s, (0, 0))
             pg.display.flip()
@@ -145,6 +152,23 @@ class Renderer:
             if echo is not None:
                 pg.draw.circle(self.surf, BEAM, self._px(*echo), 4)
 
+    def _attach_display(self) -> None:
+        pg = self.pg
+        if not pg.display.get_init():
+            pg.display.init()
+        self.window = pg.display.get_surface()
+        if self.window is None or self.window.get_size() != (SIZE, SIZE):
+            self.window = pg.display.set_mode((SIZE, SIZE))
+            pg.display.set_caption("wmr_gym")
+        self._open = True
+        _HUMAN_RENDERERS.add(self)
+
     def close(self) -> None:
-        if self.mode == "human":
+        """Release the display; it is shut down only when no other human renderer is open."""
+        if self.mode != "human" or not self._open:
+            return
+        self._open = False
+        self.window = None
+        _HUMAN_RENDERERS.discard(self)
+        if not _HUMAN_RENDERERS and self.pg.display.get_init():
             self.pg.display.quit()

@@ -1,0 +1,335 @@
+"""The command lines as a user meets them: bad input is refused before any work, with exit code 2
+and a message naming the flag and the value; models without their statistics or for another env
+are refused; nothing is left behind by a failed run."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PRETRAINED = ROOT / "agents" / "pretrained"
+P2P = PRETRAINED / "WMRPointToPose-v0.zip"
+WF = PRETRAINED / "WMRWallFollow-v0.zip"
+
+needs_pretrained = pytest.mark.skipif(
+    not (P2P.is_file() and WF.is_file()), reason="no shipped policies"
+)
+
+
+def run(*args, timeout=120):
+    return subprocess.run(
+        [sys.executable, "-m", *map(str, args)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def last_line(proc) -> str:
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    return lines[-1] if lines else ""
+
+
+def call(main, argv, capsys) -> tuple[int, str]:
+    """``main(argv)`` in this process (what ``python -m`` runs): exit code, last stderr line."""
+    capsys.readouterr()
+    try:
+        main([str(a) for a in argv])
+        code = 0
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else 1
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    return code, err[-1] if err else ""
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (("--seed", "-5"), ["--seed", "-5"]),
+        (("--n-envs", "0"), ["--n-envs", "0"]),
+        (("-params", "n_steps:abc"), ["-params n_steps:abc", "integer"]),
+    ],
+)
+def test_train_refuses_bad_arguments_before_writing_anything(tmp_path, args, named):
+    logs = tmp_path / "logs"
+    proc = run("agents.train", "--env", "WMRPointToPose-v0", "--log-folder", logs, *args)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    msg = last_line(proc)
+    assert "error" in msg and all(n in msg for n in named), msg
+    assert not logs.exists()  # no stub run folder
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (("-params", "gamma:1.5"), ["-params gamma:1.5", "[0, 1]"]),
+        (("-params", "learning_rate:-1"), ["learning_rate", "-1"]),
+        (("-params", "n_steps:True"), ["n_steps", "True"]),
+        (("-params", "no_such_key:1"), ["no_such_key"]),
+        (("-params", "n_steps"), ["KEY:VALUE", "n_steps"]),
+        (("--n-envs", "1", "-params", "n_steps:1"), ["n_steps * n_envs > 1"]),
+        (("--env", "CartPole-v1"), ["CartPole-v1", "WMRWallFollow-v0"]),
+        (("--bc-noise", "nan"), ["--bc-noise", "nan"]),
+        (("--checkpoint-minutes", "0"), ["--checkpoint-minutes", "0"]),
+        (("--eval-episodes", "0"), ["--eval-episodes", "0"]),
+        (("-i", "no_such_model.zip"), ["no_such_model.zip", "does not exist"]),
+    ],
+)
+def test_train_refuses_bad_arguments_in_process(tmp_path, capsys, args, named):
+    from agents.train import main
+
+    logs = tmp_path / "logs"
+    code, msg = call(main, ["--env", "WMRPointToPose-v0", "--log-folder", logs, *args], capsys)
+    assert code == 2 and "error" in msg and all(n in msg for n in named), msg
+    assert not logs.exists()
+
+
+def test_train_log_folder_that_cannot_be_made(tmp_path, capsys):
+    from agents.train import main
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    code, msg = call(main, ["--env", "WMRPointToPose-v0", "--log-folder", blocker / "logs"], capsys)
+    assert code == 2 and "--log-folder" in msg and str(blocker) in msg, msg
+
+
+def test_ppo_policy_names_are_sb3s():
+    from stable_baselines3 import PPO
+
+    from agents.train import PPO_POLICIES
+
+    assert set(PPO.policy_aliases) == PPO_POLICIES
+
+
+@needs_pretrained
+def test_train_resume_with_a_model_for_another_env_names_both_spaces(tmp_path, capsys):
+    from agents.train import main
+
+    logs = tmp_path / "logs"
+    code, msg = call(main, ["--env", "WMRPointToPose-v0", "-i", WF, "--log-folder", logs], capsys)
+    assert code == 2, msg
+    assert "shape=(11,)" in msg and "shape=(16,)" in msg and "WMRPointToPose-v0" in msg, msg
+    assert not logs.exists()
+
+
+@needs_pretrained
+def test_train_resume_without_statistics_names_the_files_looked_for(tmp_path, capsys):
+    from agents.train import main
+
+    model = tmp_path / "m" / "WMRPointToPose-v0.zip"
+    model.parent.mkdir()
+    shutil.copyfile(P2P, model)
+    logs = tmp_path / "logs"
+    code, msg = call(
+        main, ["--env", "WMRPointToPose-v0", "-i", model, "--log-folder", logs], capsys
+    )
+    assert code == 2 and "no normalisation statistics" in msg, msg
+    assert "WMRPointToPose-v0/vecnormalize.pkl" in msg and not logs.exists()
+
+
+def test_a_run_that_fails_before_training_leaves_no_folder(tmp_path):
+    # a policy_kwargs dict that passes the type check but that SB3 cannot build a network from
+    logs = tmp_path / "logs"
+    proc = run(
+        "agents.train",
+        "--env",
+        "WMRPointToPose-v0",
+        "--log-folder",
+        logs,
+        "-n",
+        "64",
+        "--no-progress",
+        "-params",
+        "policy_kwargs:dict(net_arch=dict(pi=['x']))",
+    )
+    assert proc.returncode != 0
+    assert not logs.exists() or not any(logs.rglob("*")), sorted(logs.rglob("*"))
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (("--seed", "-5"), ["--seed", "-5"]),
+        (("--episodes", "0"), ["--episodes", "0"]),
+        (("--env", "CartPole-v1"), ["CartPole-v1"]),
+    ],
+)
+def test_evaluate_refuses_bad_arguments(capsys, args, named):
+    from agents.evaluate import main
+
+    code, msg = call(main, [P2P, "--env", "WMRPointToPose-v0", *args], capsys)
+    assert code == 2 and all(n in msg for n in named), msg
+
+
+@needs_pretrained
+def test_unwritable_output_refused_before_a_long_evaluation(tmp_path):
+    missing_dir = tmp_path / "no_such_dir" / "out.json"
+    # 100,000 episodes would take hours: an answer within the timeout means nothing ran
+    proc = run(
+        "agents.evaluate",
+        P2P,
+        "--env",
+        "WMRPointToPose-v0",
+        "--episodes",
+        "100000",
+        "--json",
+        missing_dir,
+        timeout=60,
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "--json" in last_line(proc) and str(missing_dir) in last_line(proc)
+
+
+@pytest.mark.parametrize("flag", ["--json", "--gif", "--png"])
+def test_every_output_path_is_checked(tmp_path, capsys, flag):
+    from agents.evaluate import main
+
+    argv = [P2P, "--env", "WMRPointToPose-v0", "--episodes", "100000"]
+    code, msg = call(main, [*argv, flag, tmp_path / "no_such_dir" / "x"], capsys)
+    assert code == 2 and flag in msg and "no_such_dir" in msg, msg
+    code, msg = call(main, [*argv, flag, tmp_path], capsys)  # a directory where a file is wanted
+    assert code == 2 and flag in msg and "is a directory" in msg, msg
+    existing = tmp_path / "kept.txt"
+    existing.write_text("keep me")  # checking an existing file leaves it as it was
+    from agents.common import check_output_file
+
+    assert check_output_file(existing, flag) is None and existing.read_text() == "keep me"
+    assert check_output_file(tmp_path / "new.txt", flag) is None
+    assert not (tmp_path / "new.txt").exists()
+
+
+@needs_pretrained
+def test_evaluate_without_statistics_is_an_error_unless_no_normalize(tmp_path, capsys):
+    model = tmp_path / "WMRPointToPose-v0.zip"
+    shutil.copyfile(P2P, model)
+    proc = run("agents.evaluate", model, "--env", "WMRPointToPose-v0", "--episodes", "1")
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    msg = last_line(proc)
+    assert "no normalisation statistics" in msg and "--no-normalize" in msg
+    for looked in ("WMRPointToPose-v0.vecnormalize.npz", "WMRPointToPose-v0/vecnormalize.pkl"):
+        assert looked in msg, msg
+    from agents.evaluate import main
+
+    out = tmp_path / "raw.json"
+    argv = [model, "--env", "WMRPointToPose-v0", "--episodes", "1", "--json", out]
+    code, msg = call(main, [*argv, "--no-normalize"], capsys)
+    assert code == 0 and out.is_file(), msg
+    import json
+
+    assert json.loads(out.read_text())["summary"]["statistics"] is None
+
+
+@needs_pretrained
+def test_evaluate_with_statistics_of_the_wrong_kind(tmp_path, capsys):
+    import pickle
+
+    from agents.evaluate import main
+
+    model = tmp_path / "WMRPointToPose-v0.zip"
+    shutil.copyfile(P2P, model)
+    (tmp_path / "WMRPointToPose-v0").mkdir()
+    with open(tmp_path / "WMRPointToPose-v0" / "vecnormalize.pkl", "wb") as f:
+        pickle.dump({"obs_rms": None}, f)
+    code, msg = call(main, [model, "--env", "WMRPointToPose-v0", "--episodes", "1"], capsys)
+    assert code == 2 and "vecnormalize.pkl" in msg and "not an SB3 VecNormalize" in msg, msg
+    (tmp_path / "WMRPointToPose-v0.vecnormalize.npz").write_text("not an archive")
+    code, msg = call(main, [model, "--env", "WMRPointToPose-v0", "--episodes", "1"], capsys)
+    assert code == 2 and "WMRPointToPose-v0.vecnormalize.npz" in msg, msg
+
+
+@needs_pretrained
+def test_evaluate_model_for_another_env_names_both_spaces():
+    proc = run("agents.evaluate", WF, "--env", "WMRPointToPose-v0", "--episodes", "1")
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    msg = last_line(proc)
+    assert "WMRWallFollow-v0.zip" in msg and "WMRPointToPose-v0" in msg
+    assert "shape=(11,)" in msg and "shape=(16,)" in msg, msg
+    assert len(proc.stderr.strip().splitlines()) == 1  # one line, no traceback
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (("--controller", "baseline:fastest"), ["baseline:fastest", "baseline:uniform"]),
+        (("--controller", "teleport"), ["teleport"]),
+        (("--env", "WMRWallFollow-v0", "--controller", "kanayama"), ["kanayama"]),
+        (
+            ("--env", "WMRWallFollow-v0", "--controller", "baseline:time_optimal"),
+            ["baseline:time_optimal", "WMRWallFollow-v0"],
+        ),
+        (("--seed", "-5"), ["--seed", "-5"]),
+    ],
+)
+def test_benchmark_refuses_what_would_be_an_empty_or_wrong_benchmark(tmp_path, capsys, args, named):
+    from benchmarks.compare import main
+
+    out = tmp_path / "out"
+    code, msg = call(main, ["--episodes", "1", "--out", out, "--no-progress", *args], capsys)
+    assert code == 2 and all(n in msg for n in named), msg
+    assert not out.exists()
+
+
+def test_benchmark_unknown_baseline_variant_from_the_command_line(tmp_path):
+    out = tmp_path / "out"
+    proc = run("benchmarks.compare", "--episodes", "1", "--out", out, "--controller", "baseline:x")
+    assert proc.returncode == 2 and "baseline:x" in last_line(proc), proc.stderr[-2000:]
+    assert not out.exists()
+
+
+def test_benchmark_default_envs_skip_a_point_to_pose_only_controller_with_a_note(tmp_path, capsys):
+    from benchmarks.compare import main
+
+    out = tmp_path / "out"
+    rows = main(
+        [
+            "--episodes",
+            "1",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--no-plots",
+            "--controller",
+            "kanayama",
+        ]
+    )
+    assert [(r["env"], r["controller"]) for r in rows] == [("WMRPointToPose-v0", "kanayama")]
+    assert "does not apply to WMRWallFollow-v0" in capsys.readouterr().err
+
+
+@needs_pretrained
+def test_benchmark_sb3_model_goes_through_the_checked_loader(tmp_path, capsys):
+    from benchmarks.compare import main
+
+    out = tmp_path / "out"
+    base = ["--episodes", "1", "--out", out, "--no-progress"]
+    code, msg = call(
+        main, [*base, "--env", "WMRPointToPose-v0", "--controller", f"sb3:{WF}"], capsys
+    )
+    assert code == 2 and "shape=(11,)" in msg and "shape=(16,)" in msg, msg
+    code, msg = call(main, [*base, "--controller", f"sb3:{P2P}"], capsys)  # default: both envs
+    assert code == 2 and "WMRWallFollow-v0" in msg and "--env" in msg, msg
+    bare = tmp_path / "m" / "WMRPointToPose-v0.zip"
+    bare.parent.mkdir()
+    shutil.copyfile(P2P, bare)
+    code, msg = call(
+        main, [*base, "--env", "WMRPointToPose-v0", "--controller", f"sb3:{bare}"], capsys
+    )
+    assert code == 2 and "no normalisation statistics" in msg, msg
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, msg = call(main, ["--out", blocker, "--controller", "baseline"], capsys)
+    assert code == 2 and "--out" in msg and str(blocker) in msg, msg
+    assert not out.exists()
+
+
+def test_wmr_gym_console_script_exit_codes():
+    proc = run("wmr_gym.cli", "nosuch")
+    assert proc.returncode == 2 and "nosuch" in proc.stderr
+    proc = run("wmr_gym.cli")
+    assert proc.returncode == 2 and "no command" in proc.stderr
+    proc = run("wmr_gym.cli", "evaluate", P2P, "--env", "WMRPointToPose-v0", "--seed", "-5")
+    assert proc.returncode == 2 and "--seed" in last_line(proc)
