@@ -6,8 +6,9 @@ import argparse
 import ast
 import math
 import os
+import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
 
@@ -68,6 +69,13 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc:
         env_kwargs=env_kwargs,
         vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
     )
+
+
+def fail(message: str, code: int = 2) -> NoReturn:
+    """Exit with one line on stderr, ``error: <message>`` (for files, models and envs; flag
+    syntax goes through ``argparse``'s ``error``, which also prints the usage)."""
+    print(f"error: {' '.join(message.split())}", file=sys.stderr)
+    raise SystemExit(code)
 
 
 def check_wmr_env(env_id: str) -> str | None:

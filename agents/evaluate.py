@@ -25,7 +25,7 @@ import gymnasium as gym
 
 from wmr_gym.evaluation import METRICS, run_episode, summarize
 
-from .common import check_output_file, check_wmr_env, int_at_least
+from .common import check_output_file, check_wmr_env, fail, int_at_least
 from .normalization import find_stats
 from .policy import ModelLoadError, load_policy
 
@@ -102,8 +102,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     try:
         policy = load_policy(args.path, env=args.env, normalize=not args.no_normalize)
     except ModelLoadError as e:
-        print(f"error: {e}", file=sys.stderr)
-        raise SystemExit(2) from None
+        fail(str(e))
     if args.no_normalize:
         unused = find_stats(args.path, args.env)
         if unused is not None:

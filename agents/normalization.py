@@ -110,9 +110,10 @@ class NormStats:
             gamma=self.gamma,
             epsilon=self.epsilon,
         )
-        vn.obs_rms.mean = self.obs_mean.copy()
-        vn.obs_rms.var = self.obs_var.copy()
-        vn.obs_rms.count = self.obs_count
+        obs_rms: Any = vn.obs_rms  # a RunningMeanStd for a Box observation space
+        obs_rms.mean = self.obs_mean.copy()
+        obs_rms.var = self.obs_var.copy()
+        obs_rms.count = self.obs_count
         vn.ret_rms.mean = np.float64(self.ret_mean)
         vn.ret_rms.var = np.float64(self.ret_var)
         vn.ret_rms.count = self.ret_count
@@ -214,6 +215,13 @@ def load_pickle(path: str | Path) -> NormStats:
         raise StatisticsError(
             f"normalisation statistics {path} hold a {type(vn).__module__}.{type(vn).__qualname__}, "
             "not an SB3 VecNormalize"
+        )
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    if vn.norm_obs and not isinstance(vn.obs_rms, RunningMeanStd):
+        raise StatisticsError(
+            f"normalisation statistics {path} are per key of a Dict observation space; "
+            "wmr_gym's observations are one Box"
         )
     return NormStats.from_vecnormalize(vn, source=str(path))
 

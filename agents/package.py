@@ -20,7 +20,7 @@ import re
 import shutil
 from pathlib import Path
 
-from .common import PRETRAINED_DIR
+from .common import PRETRAINED_DIR, int_at_least
 from .evaluate import main as evaluate_main
 from .normalization import StatisticsError, describe_candidates, find_stats, load_stats, save_npz
 
@@ -69,8 +69,8 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("run_dir")
     ap.add_argument("--which", choices=["final", "best"], default="final")
-    ap.add_argument("--episodes", type=int, default=100)
-    ap.add_argument("--seed", type=int, default=1000)
+    ap.add_argument("--episodes", type=int_at_least(1), default=100)
+    ap.add_argument("--seed", type=int_at_least(0), default=1000)
     ap.add_argument("--dest", default=str(PRETRAINED_DIR))
     args = ap.parse_args(argv)
     run = Path(args.run_dir)

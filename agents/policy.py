@@ -132,8 +132,9 @@ def load_policy(
         raise ModelLoadError(f"unknown algo {algo!r} (only 'ppo')")
     env_id = None
     if env is not None:
-        env_id = env if isinstance(env, str) else env.spec.id if env.spec else str(env)
-        problem = check_wmr_env(env_id)
+        spec = None if isinstance(env, str) else getattr(env, "spec", None)
+        env_id = env if isinstance(env, str) else spec.id if spec else type(env.unwrapped).__name__
+        problem = check_wmr_env(env_id) if isinstance(env, str) or spec else None
         if problem:
             raise ModelLoadError(problem)
     try:

@@ -40,6 +40,7 @@ import yaml
 from .common import (
     check_output_dir,
     check_wmr_env,
+    fail,
     finite_at_least,
     int_at_least,
     load_hyperparams,
@@ -321,37 +322,37 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     try:  # the env options are the env's to check; here only so that they fail early
         probe = gym.make(entry, **env_kwargs)
     except (TypeError, ValueError) as e:
-        ap.error(f"env_kwargs {env_kwargs!r} for {args.env}: {e}")
+        fail(f"env_kwargs {env_kwargs!r} for {args.env}: {e}")
     resume_stats: NormStats | None = None
     if args.trained_agent:
         path = Path(args.trained_agent)
         if not path.is_file():
-            ap.error(f"--trained-agent {path} does not exist")
+            fail(f"--trained-agent {path} does not exist")
         try:
             loaded = PPO.load(str(path), device=args.device)
         except Exception as e:  # damaged or foreign archives raise nearly anything
-            ap.error(f"--trained-agent {path} could not be loaded as a PPO model: {e}")
+            fail(f"--trained-agent {path} could not be loaded as a PPO model: {e}")
         try:
             warning = check_spaces(loaded, probe, str(path), args.env)
         except SpaceMismatchError as e:
-            ap.error(f"--trained-agent: {e}")
+            fail(f"--trained-agent: {e}")
         if warning:
             print(f"warning: {warning}", file=sys.stderr)
         del loaded
         if normalize:
             stats_path = find_stats(path, args.env)
             if stats_path is None:
-                ap.error(
+                fail(
                     f"--trained-agent {path}: no normalisation statistics; looked for "
                     f"{describe_candidates(path, args.env)}"
                 )
             try:
                 resume_stats = load_stats(stats_path)
             except (StatisticsError, ModelLoadError) as e:
-                ap.error(f"--trained-agent: {e}")
+                fail(f"--trained-agent: {e}")
             want = tuple(probe.observation_space.shape or ())
             if resume_stats.obs_mean.shape != want:
-                ap.error(
+                fail(
                     f"--trained-agent: statistics {stats_path} are for observations of shape "
                     f"{resume_stats.obs_mean.shape}, {args.env}'s are {want}"
                 )

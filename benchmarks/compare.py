@@ -215,7 +215,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
     :func:`agents.policy.load_policy`, as the benchmark loads it) are errors. With the default
     envs a point-to-pose-only controller is skipped on wall following, with a note.
     """
-    from agents.common import check_output_dir, check_wmr_env
+    from agents.common import check_output_dir, check_wmr_env, fail
 
     if args.seed < 0:
         ap.error(f"argument --seed: must be >= 0, got {args.seed}")
@@ -264,7 +264,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
                     load_policy(path, env=e)
                 except ModelLoadError as err:
                     hint = "" if args.envs else " (name the env it is for with --env)"
-                    ap.error(f"--controller {spec!r} on {e}: {err}{hint}")
+                    fail(f"--controller {spec!r} on {e}: {err}{hint}")
 
 
 def main(argv: list[str] | None = None) -> list[dict]:

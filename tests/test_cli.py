@@ -34,8 +34,9 @@ def last_line(proc) -> str:
     return lines[-1] if lines else ""
 
 
-def call(main, argv, capsys) -> tuple[int, str]:
-    """``main(argv)`` in this process (what ``python -m`` runs): exit code, last stderr line."""
+def call(main, argv, capsys) -> tuple[int, str, int]:
+    """``main(argv)`` in this process (what ``python -m`` runs): exit code, last stderr line,
+    number of stderr lines."""
     capsys.readouterr()
     try:
         main([str(a) for a in argv])
@@ -43,7 +44,7 @@ def call(main, argv, capsys) -> tuple[int, str]:
     except SystemExit as e:
         code = e.code if isinstance(e.code, int) else 1
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
-    return code, err[-1] if err else ""
+    return code, err[-1] if err else "", len(err)
 
 
 @pytest.mark.parametrize(
@@ -83,7 +84,7 @@ def test_train_refuses_bad_arguments_in_process(tmp_path, capsys, args, named):
     from agents.train import main
 
     logs = tmp_path / "logs"
-    code, msg = call(main, ["--env", "WMRPointToPose-v0", "--log-folder", logs, *args], capsys)
+    code, msg, _ = call(main, ["--env", "WMRPointToPose-v0", "--log-folder", logs, *args], capsys)
     assert code == 2 and "error" in msg and all(n in msg for n in named), msg
     assert not logs.exists()
 
@@ -93,7 +94,9 @@ def test_train_log_folder_that_cannot_be_made(tmp_path, capsys):
 
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
-    code, msg = call(main, ["--env", "WMRPointToPose-v0", "--log-folder", blocker / "logs"], capsys)
+    code, msg, _ = call(
+        main, ["--env", "WMRPointToPose-v0", "--log-folder", blocker / "logs"], capsys
+    )
     assert code == 2 and "--log-folder" in msg and str(blocker) in msg, msg
 
 
@@ -110,8 +113,10 @@ def test_train_resume_with_a_model_for_another_env_names_both_spaces(tmp_path, c
     from agents.train import main
 
     logs = tmp_path / "logs"
-    code, msg = call(main, ["--env", "WMRPointToPose-v0", "-i", WF, "--log-folder", logs], capsys)
-    assert code == 2, msg
+    code, msg, lines = call(
+        main, ["--env", "WMRPointToPose-v0", "-i", WF, "--log-folder", logs], capsys
+    )
+    assert code == 2 and lines == 1, msg
     assert "shape=(11,)" in msg and "shape=(16,)" in msg and "WMRPointToPose-v0" in msg, msg
     assert not logs.exists()
 
@@ -124,7 +129,7 @@ def test_train_resume_without_statistics_names_the_files_looked_for(tmp_path, ca
     model.parent.mkdir()
     shutil.copyfile(P2P, model)
     logs = tmp_path / "logs"
-    code, msg = call(
+    code, msg, _ = call(
         main, ["--env", "WMRPointToPose-v0", "-i", model, "--log-folder", logs], capsys
     )
     assert code == 2 and "no normalisation statistics" in msg, msg
@@ -161,7 +166,7 @@ def test_a_run_that_fails_before_training_leaves_no_folder(tmp_path):
 def test_evaluate_refuses_bad_arguments(capsys, args, named):
     from agents.evaluate import main
 
-    code, msg = call(main, [P2P, "--env", "WMRPointToPose-v0", *args], capsys)
+    code, msg, _ = call(main, [P2P, "--env", "WMRPointToPose-v0", *args], capsys)
     assert code == 2 and all(n in msg for n in named), msg
 
 
@@ -189,9 +194,9 @@ def test_every_output_path_is_checked(tmp_path, capsys, flag):
     from agents.evaluate import main
 
     argv = [P2P, "--env", "WMRPointToPose-v0", "--episodes", "100000"]
-    code, msg = call(main, [*argv, flag, tmp_path / "no_such_dir" / "x"], capsys)
+    code, msg, _ = call(main, [*argv, flag, tmp_path / "no_such_dir" / "x"], capsys)
     assert code == 2 and flag in msg and "no_such_dir" in msg, msg
-    code, msg = call(main, [*argv, flag, tmp_path], capsys)  # a directory where a file is wanted
+    code, msg, _ = call(main, [*argv, flag, tmp_path], capsys)  # a directory where a file is wanted
     assert code == 2 and flag in msg and "is a directory" in msg, msg
     existing = tmp_path / "kept.txt"
     existing.write_text("keep me")  # checking an existing file leaves it as it was
@@ -216,7 +221,7 @@ def test_evaluate_without_statistics_is_an_error_unless_no_normalize(tmp_path, c
 
     out = tmp_path / "raw.json"
     argv = [model, "--env", "WMRPointToPose-v0", "--episodes", "1", "--json", out]
-    code, msg = call(main, [*argv, "--no-normalize"], capsys)
+    code, msg, _ = call(main, [*argv, "--no-normalize"], capsys)
     assert code == 0 and out.is_file(), msg
     import json
 
@@ -234,10 +239,10 @@ def test_evaluate_with_statistics_of_the_wrong_kind(tmp_path, capsys):
     (tmp_path / "WMRPointToPose-v0").mkdir()
     with open(tmp_path / "WMRPointToPose-v0" / "vecnormalize.pkl", "wb") as f:
         pickle.dump({"obs_rms": None}, f)
-    code, msg = call(main, [model, "--env", "WMRPointToPose-v0", "--episodes", "1"], capsys)
+    code, msg, _ = call(main, [model, "--env", "WMRPointToPose-v0", "--episodes", "1"], capsys)
     assert code == 2 and "vecnormalize.pkl" in msg and "not an SB3 VecNormalize" in msg, msg
     (tmp_path / "WMRPointToPose-v0.vecnormalize.npz").write_text("not an archive")
-    code, msg = call(main, [model, "--env", "WMRPointToPose-v0", "--episodes", "1"], capsys)
+    code, msg, _ = call(main, [model, "--env", "WMRPointToPose-v0", "--episodes", "1"], capsys)
     assert code == 2 and "WMRPointToPose-v0.vecnormalize.npz" in msg, msg
 
 
@@ -268,7 +273,7 @@ def test_benchmark_refuses_what_would_be_an_empty_or_wrong_benchmark(tmp_path, c
     from benchmarks.compare import main
 
     out = tmp_path / "out"
-    code, msg = call(main, ["--episodes", "1", "--out", out, "--no-progress", *args], capsys)
+    code, msg, _ = call(main, ["--episodes", "1", "--out", out, "--no-progress", *args], capsys)
     assert code == 2 and all(n in msg for n in named), msg
     assert not out.exists()
 
@@ -306,22 +311,22 @@ def test_benchmark_sb3_model_goes_through_the_checked_loader(tmp_path, capsys):
 
     out = tmp_path / "out"
     base = ["--episodes", "1", "--out", out, "--no-progress"]
-    code, msg = call(
+    code, msg, lines = call(
         main, [*base, "--env", "WMRPointToPose-v0", "--controller", f"sb3:{WF}"], capsys
     )
-    assert code == 2 and "shape=(11,)" in msg and "shape=(16,)" in msg, msg
-    code, msg = call(main, [*base, "--controller", f"sb3:{P2P}"], capsys)  # default: both envs
+    assert code == 2 and lines == 1 and "shape=(11,)" in msg and "shape=(16,)" in msg, msg
+    code, msg, _ = call(main, [*base, "--controller", f"sb3:{P2P}"], capsys)  # default: both envs
     assert code == 2 and "WMRWallFollow-v0" in msg and "--env" in msg, msg
     bare = tmp_path / "m" / "WMRPointToPose-v0.zip"
     bare.parent.mkdir()
     shutil.copyfile(P2P, bare)
-    code, msg = call(
+    code, msg, _ = call(
         main, [*base, "--env", "WMRPointToPose-v0", "--controller", f"sb3:{bare}"], capsys
     )
     assert code == 2 and "no normalisation statistics" in msg, msg
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    code, msg = call(main, ["--out", blocker, "--controller", "baseline"], capsys)
+    code, msg, _ = call(main, ["--out", blocker, "--controller", "baseline"], capsys)
     assert code == 2 and "--out" in msg and str(blocker) in msg, msg
     assert not out.exists()
 
