@@ -359,3 +359,30 @@ def test_shipped_point_to_pose_policy_needs_its_statistics():
     ok = [run_episode(env, normal, s).success for s in seeds]
     ok_raw = [run_episode(env, raw, s).success for s in seeds]
     assert sum(ok) >= 2 and sum(ok_raw) == 0, (ok, ok_raw)
+
+
+def test_space_check_refuses_other_shapes_and_actions_and_warns_on_bounds_only():
+    from types import SimpleNamespace
+
+    from gymnasium import spaces
+
+    from agents.policy import SpaceMismatchError, check_spaces
+
+    env = gym.make("WMRPointToPose-v0")
+    obs, act = env.observation_space, env.action_space
+
+    def model(o, a):
+        return SimpleNamespace(observation_space=o, action_space=a)
+
+    assert check_spaces(model(obs, act), env, "m.zip", "WMRPointToPose-v0") is None
+    wider = spaces.Box(obs.low * 2, obs.high * 2, dtype=obs.dtype)
+    warning = check_spaces(model(wider, act), env, "m.zip", "WMRPointToPose-v0")
+    assert warning and "bounds" in warning and "m.zip" in warning
+    other_act = spaces.Box(-2.0, 2.0, (2,), np.float32)
+    with pytest.raises(SpaceMismatchError, match=r"action space Box\(shape=\(2,\).*high=2\)"):
+        check_spaces(model(obs, other_act), env, "m.zip", "WMRPointToPose-v0")
+    as_float64 = spaces.Box(
+        obs.low.astype(np.float64), obs.high.astype(np.float64), dtype=np.float64
+    )
+    with pytest.raises(SpaceMismatchError, match="float64"):
+        check_spaces(model(as_float64, act), env, "m.zip", "WMRPointToPose-v0")
