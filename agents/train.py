@@ -32,6 +32,7 @@ import shutil
 import signal
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -281,6 +282,20 @@ def save_model(model: Any, path: Path) -> None:
     tmp.replace(path)
 
 
+@dataclass
+class Plan:
+    """A run's checked arguments and hyperparameters."""
+
+    args: argparse.Namespace
+    argv: list[str] | None
+    hp: dict[str, Any]
+    n_envs: int
+    n_timesteps: int
+    env_kwargs: dict
+    normalize: Any
+    ppo_kwargs: dict[str, Any]
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = build_parser()
     args = ap.parse_args(argv)
@@ -314,7 +329,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
     from .policy import ModelLoadError, SpaceMismatchError, check_spaces
 
@@ -359,38 +373,30 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     probe.close()
 
     torch.set_num_threads(1)
-    base_existed = (Path(args.log_folder) / args.algo).is_dir()
-    run = next_run_dir(Path(args.log_folder), args.algo, args.env)
+    log_folder = Path(args.log_folder)
+    created: list[Path] = []  # the folders this run makes, deepest last
+    d = log_folder / args.algo
+    while not d.exists():
+        created.insert(0, d)
+        d = d.parent
+    run = next_run_dir(log_folder, args.algo, args.env)
     started = {"learning": False}
 
     def discard_run() -> None:
-        """A run that never trained is no run: leave nothing behind."""
+        """A run that never trained is no run: remove it and the folders made for it."""
         shutil.rmtree(run, ignore_errors=True)
-        if not base_existed:
+        for d in reversed(created):
             try:
-                run.parent.rmdir()
-                if not any(Path(args.log_folder).iterdir()):
-                    Path(args.log_folder).rmdir()
+                d.rmdir()  # only if empty: another run may have started there meanwhile
             except OSError:
                 pass
 
     try:
         return _train(
-            args,
-            argv,
-            hp,
+            Plan(args, argv, hp, n_envs, n_timesteps, env_kwargs, normalize, ppo_kwargs),
             run,
             started,
-            n_envs,
-            n_timesteps,
-            env_kwargs,
-            normalize,
-            ppo_kwargs,
             resume_stats,
-            PPO,
-            BaseCallback,
-            CallbackList,
-            EvalCallback,
         )
     except KeyboardInterrupt:
         if started["learning"]:
@@ -405,23 +411,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 def _train(
-    args,
-    argv,
-    hp,
-    run,
-    started,
-    n_envs,
-    n_timesteps,
-    env_kwargs,
-    normalize,
-    ppo_kwargs,
-    resume_stats,
-    PPO,
-    BaseCallback,
-    CallbackList,
-    EvalCallback,
+    plan: Plan, run: Path, started: dict[str, bool], resume_stats: NormStats | None
 ) -> dict[str, Any]:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
+
+    args, argv, hp, n_envs = plan.args, plan.argv, plan.hp, plan.n_envs
+    env_kwargs, normalize, ppo_kwargs = plan.env_kwargs, plan.normalize, plan.ppo_kwargs
 
     (run / "config.yml").write_text(yaml.safe_dump(_plain(hp), sort_keys=True))
     (run / "args.yml").write_text(yaml.safe_dump(vars(args), sort_keys=True))
@@ -574,7 +571,7 @@ def _train(
     interrupted = False
     try:
         model.learn(
-            n_timesteps,
+            plan.n_timesteps,
             callback=CallbackList(callbacks),
             progress_bar=not args.no_progress,
             reset_num_timesteps=not args.trained_agent,

@@ -183,10 +183,13 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
     )
     run = tmp_path / "ppo" / "WMRWallFollow-v0_1"
     try:
+        # --checkpoint-minutes 0.02 (1.2 s): a wall-clock checkpoint comes although --save-freq
+        # is never reached; interrupt once one is there (so training is well under way)
         deadline = time.time() + 120
-        while not (run / "command.txt").exists() and time.time() < deadline:
+        while not list(run.glob("checkpoints/model_*_steps.zip")) and time.time() < deadline:
+            assert proc.poll() is None, proc.communicate()[1][-2000:]
             time.sleep(0.2)
-        time.sleep(4.0)  # let it learn a little
+        time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)
     finally:
@@ -199,9 +202,8 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
     assert (run / "WMRWallFollow-v0" / "vecnormalize.npz").is_file()
     assert json.loads((run / "train_summary.json").read_text())["interrupted"] is True
     load_policy(run / "WMRWallFollow-v0.zip", env="WMRWallFollow-v0")
-    # --checkpoint-minutes 0.02 (1.2 s): wall-clock checkpoints although --save-freq is never hit
     ckpts = sorted((run / "checkpoints").glob("model_*_steps.zip"))
-    assert ckpts, "no wall-clock checkpoint in 4 s of training"
+    assert ckpts, "no wall-clock checkpoint within 120 s"
     pol = load_policy(ckpts[-1], env="WMRWallFollow-v0")  # its statistics beside it
     assert pol.stats.source.endswith(
         ckpts[-1].stem.replace("model_", "model_vecnormalize_") + ".npz"
