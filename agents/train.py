@@ -446,7 +446,9 @@ def _train(
     venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, kind=args.vec_env)
     # the same wrapper chain as the training env (SB3 syncs the statistics along it)
     eval_kind = "native" if args.vec_env == "native" else "dummy"
-    eval_env = make_vec_env(args.env, 1, args.seed + 10_000, env_kwargs, kind=eval_kind)
+    # several robots at once for the evaluation episodes (SB3 spreads the episodes over them)
+    n_eval = min(10, args.eval_episodes) if eval_kind == "native" else 1
+    eval_env = make_vec_env(args.env, n_eval, args.seed + 10_000, env_kwargs, kind=eval_kind)
     if normalize:
         norm = normalize if isinstance(normalize, dict) else {}
         if resume_stats is not None:

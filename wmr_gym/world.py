@@ -253,9 +253,9 @@ class WallBatch:
     ``segment_query_first`` and ``point_query_nearest``).
     """
 
-    def __init__(self, n: int, max_walls: int = 8) -> None:
+    def __init__(self, n: int, max_walls: int = 4) -> None:
         self.n = n
-        self._alloc(max_walls)
+        self._alloc(max_walls)  # grows to the largest world set (the arrays' last axis)
 
     def _alloc(self, s: int) -> None:
         self.a = np.zeros((self.n, s, 2))
