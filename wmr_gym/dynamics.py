@@ -80,6 +80,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .params import RobotParams
+from .robot import RobotModel, unpack
 
 __all__ = [
     "ContactSolution",
@@ -146,13 +147,6 @@ class _State(NamedTuple):
     m4: Any
 
 
-def _radii(params: RobotParams, r1: float | None, r2: float | None) -> tuple[float, float]:
-    return (
-        params.wheel_radius_m if r1 is None else r1,
-        params.wheel_radius_m if r2 is None else r2,
-    )
-
-
 def _castor_mounts(p: RobotParams) -> tuple[tuple[float, float], tuple[float, float]]:
     return (p.castor_x_offset_m, p.castor_y_offset_m), (-p.castor_x_offset_m, -p.castor_y_offset_m)
 
@@ -177,7 +171,7 @@ def _state(p: RobotParams, v, w, r1: float, r2: float) -> _State:
 
 
 def contact_system(
-    params: RobotParams,
+    robot: RobotModel | RobotParams,
     v: Any,
     w: Any,
     vdot: Any,
@@ -186,11 +180,10 @@ def contact_system(
     radius_left_m: float | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The thesis's ``Z X = b`` (3-13, 3-14): ``Z`` of shape (..., 8, 10), ``b`` of shape (..., 8)."""
-    p = params
+    p, _, r1, r2 = unpack(robot, None, radius_right_m, radius_left_m)
     v, w, vdot, wdot = np.broadcast_arrays(
         *(np.asarray(a, dtype=float) for a in (v, w, vdot, wdot))
     )
-    r1, r2 = _radii(p, radius_right_m, radius_left_m)
     st = _state(p, v, w, r1, r2)
     la, h, beta = p.half_track_m, p.com_height_m, p.gear_ratio
     kd, xr = p.coulomb_friction_coeff + p.rolling_friction_coeff, p.rolling_friction_coeff
@@ -251,17 +244,18 @@ def _weight_vector(weights: DynamicsWeights) -> NDArray[np.float64]:
 
 
 def inverse_dynamics_minnorm(
-    params: RobotParams,
+    robot: RobotModel | RobotParams,
     v: Any,
     w: Any,
     vdot: Any,
     wdot: Any,
-    weights: DynamicsWeights = DEFAULT_WEIGHTS,
+    weights: DynamicsWeights | None = None,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ) -> NDArray[np.float64]:
     """(3-15) literally: ``X = W^-1 Z^T (Z W^-1 Z^T)^-1 b``; returns X of shape (..., 10)."""
-    z, b = contact_system(params, v, w, vdot, wdot, radius_right_m, radius_left_m)
+    params, weights, r1, r2 = unpack(robot, weights, radius_right_m, radius_left_m)
+    z, b = contact_system(params, v, w, vdot, wdot, r1, r2)
     winv = 1.0 / _weight_vector(weights)
     zw = z * winv  # Z W^-1
     g = zw @ np.swapaxes(z, -1, -2)
@@ -365,43 +359,45 @@ def _prep(*xs):
 
 
 def inverse_dynamics(
-    params: RobotParams,
+    robot: RobotModel | RobotParams,
     v: Any,
     w: Any,
     vdot: Any,
     wdot: Any,
-    weights: DynamicsWeights = DEFAULT_WEIGHTS,
+    weights: DynamicsWeights | None = None,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ) -> ContactSolution:
     """Reference motion (v m/s, w rad/s, v' m/s^2, w' rad/s^2) -> motor torques and floor forces.
 
     Same result as :func:`inverse_dynamics_minnorm` (the thesis's 3-15), computed in closed form.
-    Floats in, floats out; arrays broadcast.
+    Floats in, floats out; arrays broadcast. ``robot``: a :class:`~wmr_gym.robot.RobotModel`
+    (or a ``RobotParams``, the nominal robot; the keyword overrides are for that case only).
     """
+    params, weights, r1, r2 = unpack(robot, weights, radius_right_m, radius_left_m)
     v, w, vdot, wdot = _prep(v, w, vdot, wdot)
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
     st = _state(params, v, w, r1, r2)
     return _solve(params, st, _null(params, st, r1, r2, weights), v, w, vdot, wdot, r1, r2, weights)
 
 
 def forward_dynamics(
-    params: RobotParams,
+    robot: RobotModel | RobotParams,
     v: Any,
     w: Any,
     tau_right: Any,
     tau_left: Any,
-    weights: DynamicsWeights = DEFAULT_WEIGHTS,
+    weights: DynamicsWeights | None = None,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ):
     """Motor torques (N m) at state (v, w) -> accelerations (v' m/s^2, w' rad/s^2) and contact forces.
 
     Returns ``(vdot, wdot, ContactSolution)``. The torques are taken as given (saturation is the
-    plant's job).
+    plant's job). ``robot``: a :class:`~wmr_gym.robot.RobotModel` (or a ``RobotParams``, as for
+    :func:`inverse_dynamics`).
     """
+    params, weights, r1, r2 = unpack(robot, weights, radius_right_m, radius_left_m)
     v, w, tau_right, tau_left = _prep(v, w, tau_right, tau_left)
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
     st = _state(params, v, w, r1, r2)
     nl = _null(params, st, r1, r2, weights)
     if isinstance(v, np.ndarray):
@@ -519,14 +515,14 @@ def _forward_batched(p, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
 
 
 def kinetic_energy(
-    params: RobotParams,
+    robot: RobotModel | RobotParams,
     v: Any,
     w: Any,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ):
     """Kinetic energy (J): translation, yaw, and the driven wheels' spin."""
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
+    params, _, r1, r2 = unpack(robot, None, radius_right_m, radius_left_m)
     la = params.half_track_m
     w1, w2 = (v + la * w) / r1, (v - la * w) / r2
     iw1, iw2 = 0.5 * params.wheel_mass_kg * r1**2, 0.5 * params.wheel_mass_kg * r2**2
@@ -539,7 +535,7 @@ def kinetic_energy(
 
 
 def dissipated_power(
-    params: RobotParams,
+    robot: RobotModel | RobotParams,
     v: Any,
     w: Any,
     sol: ContactSolution,
@@ -547,8 +543,7 @@ def dissipated_power(
     radius_left_m: float | None = None,
 ):
     """Power (W) lost to viscous, Coulomb and rolling friction at state (v, w) with loads ``sol``."""
-    p = params
-    r1, r2 = _radii(p, radius_right_m, radius_left_m)
+    p, _, r1, r2 = unpack(robot, None, radius_right_m, radius_left_m)
     st = _state(p, v, w, r1, r2)
     kd, xr = p.coulomb_friction_coeff + p.rolling_friction_coeff, p.rolling_friction_coeff
     xv = p.viscous_friction_kg_per_s
@@ -564,14 +559,14 @@ def dissipated_power(
 
 
 def rollout(
-    params: RobotParams,
+    robot: RobotModel | RobotParams,
     torques_nm: Any,
     hold_s: float,
     substeps: int = 20,
     pose0: tuple[float, float, float] = (0.0, 0.0, 0.0),
     v0: float = 0.0,
     w0: float = 0.0,
-    weights: DynamicsWeights = DEFAULT_WEIGHTS,
+    weights: DynamicsWeights | None = None,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ) -> NDArray[np.float64]:
@@ -586,9 +581,11 @@ def rollout(
     if tq.ndim != 2 or tq.shape[1] != 2:
         raise ValueError(f"rollout: torques_nm must have shape (n, 2), got {tq.shape}")
 
+    model = RobotModel(*unpack(robot, weights, radius_right_m, radius_left_m))
+
     def f(s, t1, t2):
         x, y, th, v, w = s
-        vd, wd, _ = forward_dynamics(params, v, w, t1, t2, weights, radius_right_m, radius_left_m)
+        vd, wd, _ = forward_dynamics(model, v, w, t1, t2)
         return (v * math.cos(th), v * math.sin(th), w, vd, wd)
 
     s = (float(pose0[0]), float(pose0[1]), float(pose0[2]), float(v0), float(w0))

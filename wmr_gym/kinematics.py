@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .params import RobotParams
+from .robot import RobotModel, unpack
 
 __all__ = [
     "forward_kinematics",
@@ -49,10 +50,10 @@ __all__ = [
 ]
 
 
-def _radii(params: RobotParams, radius_right_m: float | None, radius_left_m: float | None):
-    r1 = params.wheel_radius_m if radius_right_m is None else radius_right_m
-    r2 = params.wheel_radius_m if radius_left_m is None else radius_left_m
-    return r1, r2
+def _robot(robot: Any, radius_right_m: Any, radius_left_m: Any) -> tuple[RobotParams, Any, Any]:
+    """(params, true radius right, left) of a RobotModel, or of RobotParams plus overrides."""
+    params, _, r1, r2 = unpack(robot, None, radius_right_m, radius_left_m)
+    return params, r1, r2
 
 
 def _num(x):
@@ -63,12 +64,12 @@ def _num(x):
 def forward_kinematics(
     w1: Any,
     w2: Any,
-    params: RobotParams,
+    params: RobotModel | RobotParams,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ):
     """Wheel rates (rad/s) -> (v m/s, w rad/s), eq. (2-13); unequal radii allowed (SPEC 6)."""
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
+    params, r1, r2 = _robot(params, radius_right_m, radius_left_m)
     s1, s2 = r1 * _num(w1), r2 * _num(w2)
     return 0.5 * (s1 + s2), (s1 - s2) / (2.0 * params.half_track_m)
 
@@ -76,12 +77,12 @@ def forward_kinematics(
 def inverse_kinematics(
     v: Any,
     w: Any,
-    params: RobotParams,
+    params: RobotModel | RobotParams,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ):
     """(v m/s, w rad/s) -> wheel rates (w1 right, w2 left) in rad/s, eq. (2-9)."""
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
+    params, r1, r2 = _robot(params, radius_right_m, radius_left_m)
     v, w = _num(v), _num(w)
     la = params.half_track_m
     return (v + la * w) / r1, (v - la * w) / r2
@@ -111,7 +112,7 @@ def _driven_wheel_positions(params: RobotParams) -> tuple[tuple[float, float], t
 def forward_kinematics_lstsq(
     w1: float,
     w2: float,
-    params: RobotParams,
+    params: RobotModel | RobotParams,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ) -> NDArray[np.float64]:
@@ -120,7 +121,7 @@ def forward_kinematics_lstsq(
     Stack ``J_i q_i = p'`` for both driven wheels, move the unsensed joints (the twists) to the
     unknowns, and solve ``[A  -B_n] [p'; q_n] = B_s q_s`` in the least-squares sense.
     """
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
+    params, r1, r2 = _robot(params, radius_right_m, radius_left_m)
     (x1, y1), (x2, y2) = _driven_wheel_positions(params)
     j1, j2 = wheel_jacobian(x1, y1, r1), wheel_jacobian(x2, y2, r2)
     eye = np.eye(3)
@@ -137,7 +138,7 @@ def forward_kinematics_lstsq(
 
 def inverse_kinematics_lstsq(
     body_velocity: Any,
-    params: RobotParams,
+    params: RobotModel | RobotParams,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ) -> NDArray[np.float64]:
@@ -146,7 +147,7 @@ def inverse_kinematics_lstsq(
     Each wheel's joint rates are the least-squares solution of ``J_i q_i = p'`` (exact when
     ``v_y = 0``, the nonholonomic constraint); the spin components are the actuated rates.
     """
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
+    params, r1, r2 = _robot(params, radius_right_m, radius_left_m)
     p = np.asarray(body_velocity, dtype=float)
     out = []
     for (x, y), r in zip(_driven_wheel_positions(params), (r1, r2), strict=True):
@@ -229,7 +230,7 @@ def dead_reckoning_step(
     pose: tuple[Any, Any, Any],
     dphi_right_rad: Any,
     dphi_left_rad: Any,
-    params: RobotParams,
+    params: RobotModel | RobotParams,
     radius_right_m: float | None = None,
     radius_left_m: float | None = None,
 ) -> tuple[Any, Any, Any]:
@@ -239,7 +240,7 @@ def dead_reckoning_step(
     along the mid-sample heading ``theta + dtheta / 2``. The radii are what the *estimator* believes
     (nominal unless calibrated), not necessarily the plant's.
     """
-    r1, r2 = _radii(params, radius_right_m, radius_left_m)
+    params, r1, r2 = _robot(params, radius_right_m, radius_left_m)
     s1, s2 = r1 * dphi_right_rad, r2 * dphi_left_rad
     ds = 0.5 * (s1 + s2)
     dth = (s1 - s2) / (2.0 * params.half_track_m)

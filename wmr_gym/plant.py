@@ -52,6 +52,7 @@ import pymunk.batch as pb
 
 from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_dynamics
 from .params import RobotParams
+from .robot import RobotModel
 from .world import World
 
 __all__ = [
@@ -132,15 +133,18 @@ class _Scalar:
         return a if cond else b
 
 
-def _substep(xp, p, r1, r2, weights, th, vx, vy, w, tau1, tau2, dt):
-    """One physics sub-step's velocity update (module doc, steps 2-3), for floats or arrays.
+def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt):
+    """One physics sub-step's velocity update (module doc, steps 2-3), for floats or arrays
+    (``model``: one robot's, or a batch's with array parameters and radii).
 
     ``th, vx, vy, w``: heading, world velocity and yaw rate at the start of the sub-step.
     Returns the new world velocity and yaw rate, the wheels' rolled angles, and diagnostics.
     """
+    p = model.params
+    r1, r2 = model.radii_m
     mid = th + 0.5 * w * dt  # heading in the middle of this sub-step's position update
     v = vx * xp.cos(mid) + vy * xp.sin(mid)
-    vdot, wdot, sol = forward_dynamics(p, v, w, tau1, tau2, weights, r1, r2)
+    vdot, wdot, sol = forward_dynamics(model, v, w, tau1, tau2)
     la = p.half_track_m
     dphi1 = (v + la * w) / r1 * dt
     dphi2 = (v - la * w) / r2 * dt
@@ -200,6 +204,8 @@ class BatchPlant:
         self.nominal = params
         self.params = ParamsBatch([params] * self.n)
         self.robot_params: list[RobotParams] = [params] * self.n  # as last placed
+        #: each robot's model (parameters, weights, true radii) as last placed
+        self.models: list[RobotModel] = [RobotModel(params, weights)] * self.n
         self.radii_m = np.full((self.n, 2), params.wheel_radius_m)  # true radii: right, left
         side = math.ceil(math.sqrt(self.n))
         k = np.arange(self.n)
@@ -333,6 +339,8 @@ class BatchPlant:
             params.wheel_radius_m if radius_right_m is None else radius_right_m,
             params.wheel_radius_m if radius_left_m is None else radius_left_m,
         )
+        r1, r2 = self.radii_m[i].tolist()
+        self.models[i] = RobotModel(params, self.weights, r1, r2)
         self.torque_min_nm[i] = params.motor_torque_min_nm
         self.torque_max_nm[i] = params.motor_torque_max_nm
         body = self._new_body(i, params)
@@ -415,7 +423,7 @@ class BatchPlant:
 
     def _step_batched(self, n_substeps: int) -> None:
         dt, space = self.dt, self.space
-        p, r1, r2 = self.params, self.radius_right_m, self.radius_left_m
+        model = RobotModel(self.params, self.weights, self.radius_right_m, self.radius_left_m)
         t1, t2 = self.applied_torque_nm[:, 0], self.applied_torque_nm[:, 1]
         skid_any = np.zeros(self.n, dtype=bool)
         rec, (fc, tc) = self._force_rec, self._force_cols
@@ -425,7 +433,7 @@ class BatchPlant:
             vx, vy = self.velocity_world[:, 0], self.velocity_world[:, 1]
             w = self.w_rad_per_s
             vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
-                np, p, r1, r2, self.weights, th, vx, vy, w, t1, t2, dt
+                np, model, th, vx, vy, w, t1, t2, dt
             )
             self.wheel_angle_rad[:, 0] += d1
             self.wheel_angle_rad[:, 1] += d2
@@ -458,11 +466,7 @@ class BatchPlant:
         self.in_contact[0] = False
         self.contact_impulse_ns[0] = 0.0
         dt, space, body = self.dt, self.space, self.bodies[0]
-        p, r1, r2 = (
-            self.robot_params[0],
-            float(self.radius_right_m[0]),
-            float(self.radius_left_m[0]),
-        )
+        model = self.models[0]
         a1, a2 = float(self.wheel_angle_rad[0, 0]), float(self.wheel_angle_rad[0, 1])
         m, iz = body.mass, body.moment
         skid_any = False
@@ -471,7 +475,7 @@ class BatchPlant:
             vx, vy = body.velocity
             w = body.angular_velocity
             vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
-                _Scalar, p, r1, r2, self.weights, th, vx, vy, w, c1, c2, dt
+                _Scalar, model, th, vx, vy, w, c1, c2, dt
             )
             a1 += d1
             a2 += d2

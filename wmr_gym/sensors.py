@@ -33,6 +33,7 @@ import numpy as np
 
 from .kinematics import dead_reckoning_step
 from .params import RobotParams
+from .robot import RobotModel
 
 __all__ = ["SonarSpec", "SonarBatch", "EncoderBatch", "wall_geometry_from_pair", "left_pair_specs"]
 
@@ -304,6 +305,8 @@ class EncoderBatch:
         self.rad_per_count = 2 * math.pi / self.counts_per_rev
         self.radius_right_m = params.wheel_radius_m if radius_right_m is None else radius_right_m
         self.radius_left_m = params.wheel_radius_m if radius_left_m is None else radius_left_m
+        #: the estimator's model of the robot: the radii it believes
+        self.model = RobotModel(params, None, self.radius_right_m, self.radius_left_m)
         self.pose: np.ndarray = np.zeros((n, 3))
         self.counts: np.ndarray = np.zeros((n, 2), dtype=np.int64)
         self.rates: np.ndarray = np.zeros((n, 2))
@@ -324,21 +327,14 @@ class EncoderBatch:
             self.counts[0] = (c1, c2)
             self.rates[0] = (d1 / dt, d2 / dt)
             x, y, th = self.pose[0].tolist()
-            self.pose[0] = dead_reckoning_step(
-                (x, y, th), d1, d2, self.params, self.radius_right_m, self.radius_left_m
-            )
+            self.pose[0] = dead_reckoning_step((x, y, th), d1, d2, self.model)
             return self.pose
         c = np.floor(wheel_angles_rad / self.rad_per_count).astype(np.int64)
         d = (c - self.counts) * self.rad_per_count
         self.counts = c
         self.rates = d / dt
         x, y, th = dead_reckoning_step(
-            (self.pose[:, 0], self.pose[:, 1], self.pose[:, 2]),
-            d[:, 0],
-            d[:, 1],
-            self.params,
-            self.radius_right_m,
-            self.radius_left_m,
+            (self.pose[:, 0], self.pose[:, 1], self.pose[:, 2]), d[:, 0], d[:, 1], self.model
         )
         self.pose = np.stack([x, y, th], axis=-1)
         return self.pose
