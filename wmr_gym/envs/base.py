@@ -42,7 +42,14 @@ import numpy as np
 from gymnasium import spaces
 
 from ..tasks.base import Task
-from .core import COMMON_OPTIONS, DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, Sim
+from .core import (
+    COMMON_OPTIONS,
+    DEFAULT_CONTROL_DT,
+    DEFAULT_PHYSICS_DT,
+    EnvConfig,
+    RendererOwner,
+    Sim,
+)
 
 __all__ = ["WMREnv", "WMRBaseEnv", "resolve_task", "split_options"]
 
@@ -91,7 +98,7 @@ def _first(x: Any) -> Any:
     return x[0]
 
 
-class WMREnv(gym.Env):
+class WMREnv(RendererOwner, gym.Env):
     """One robot on a task. ``task`` (a :class:`~wmr_gym.tasks.base.Task` subclass or its
     ``"module:Class"`` path) defaults to the subclass's ``task_class``; the other keyword
     arguments are the options above and the task's own."""
@@ -131,7 +138,6 @@ class WMREnv(gym.Env):
         self.observation_space = self.task.layout.space()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._started = False
-        self._renderer: Any = None
 
     # --- read-only views, for controllers and tools ---------------------------------------------
     physics_dt = property(lambda self: self.config.physics_dt)
@@ -191,22 +197,10 @@ class WMREnv(gym.Env):
             return None
         if not self._started:
             raise gym.error.ResetNeeded("call reset() before render()")
-        if self._renderer is None:
-            from ..rendering import Renderer
-
-            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
-        return self._renderer.draw(self.sim.scene(0))
+        return self._frame(0)
 
     def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    # --- pickling: the renderer is rebuilt on demand --------------------------------------------
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
+        self._close_renderer()
 
 
 #: The name of the first version; kept for code that subclassed it.

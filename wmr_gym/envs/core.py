@@ -176,6 +176,34 @@ class EnvConfig:
         return p, drawn
 
 
+class RendererOwner:
+    """What the single and the vector env share for rendering: a pygame renderer made on
+    demand, closed on close, and left out of pickles (rebuilt after)."""
+
+    _renderer: Any = None
+    render_mode: str | None
+    metadata: dict[str, Any]
+    sim: Sim
+
+    def _frame(self, i: int):
+        if self._renderer is None:
+            from ..rendering import Renderer
+
+            assert self.render_mode is not None  # the envs check before calling
+            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self.sim.scene(i))
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
 class Sim:
     """N robots, their sensors and one task (see the module docstring).
 

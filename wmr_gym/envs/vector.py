@@ -44,7 +44,7 @@ from ..tasks.base import Episode, Task
 from ..tasks.point_to_pose import PointToPoseTask
 from ..tasks.wall_follow import WallFollowTask
 from .base import resolve_task, split_options
-from .core import DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, Sim
+from .core import DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, RendererOwner, Sim
 
 __all__ = ["WMRVectorEnv", "WMRWallFollowVectorEnv", "WMRPointToPoseVectorEnv", "vector_info"]
 
@@ -92,7 +92,7 @@ def _stack_rows(rows: dict[int, dict[str, Any]], n: int) -> dict[str, Any]:
     return out
 
 
-class WMRVectorEnv(VectorEnv):
+class WMRVectorEnv(RendererOwner, VectorEnv):
     """N robots on one task (see the module docstring). ``task``: a
     :class:`~wmr_gym.tasks.base.Task` subclass or ``"module:Class"`` (default: the subclass's
     ``task_class``); the other keyword arguments are the single env's options."""
@@ -170,7 +170,6 @@ class WMRVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator] | None = None
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._prev_done = np.zeros(self.num_envs, dtype=bool)
-        self._renderer: Any = None
 
     # --- read-only views ------------------------------------------------------------------------
     physics_dt = property(lambda self: self.config.physics_dt)
@@ -294,21 +293,10 @@ class WMRVectorEnv(VectorEnv):
             return None
         if self._rngs is None:
             raise RuntimeError("WMRVectorEnv: call reset() before render()")
-        if self._renderer is None:
-            from ..rendering import Renderer
-
-            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
-        return tuple(self._renderer.draw(self.sim.scene(i)) for i in range(self.num_envs))
+        return tuple(self._frame(i) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
+        self._close_renderer()
 
 
 class WMRWallFollowVectorEnv(WMRVectorEnv):
