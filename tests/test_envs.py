@@ -226,3 +226,18 @@ def test_sonar_parameters_are_options():
         gym.make("WMRWallFollow-v0", sonar={"colour": 1})
     with pytest.raises(ValueError, match="dropout_prob"):
         gym.make("WMRWallFollow-v0", sonar={"dropout_prob": 2.0})
+
+
+def test_reference_distance_option_places_the_start_at_that_distance():
+    # the start is drawn for the reference distance asked for, so the reward's true distance
+    # error and the sonars' estimate agree at reset (issue 12, item 5)
+    env = gym.make("WMRWallFollow-v0", sensor_noise=0.0)
+    lay = env.unwrapped.observation_layout
+    agree = 0
+    for seed in range(40):
+        obs, info = env.reset(seed=seed, options={"reference_distance_m": 3.0})
+        assert abs(info["distance_error_m"]) <= 0.5 + 0.15  # +/- 0.5 m, heading +/- 20 deg
+        if obs[lay["wall_seen"]] > 0.5:
+            est = obs[lay["wall_distance_error"]]
+            agree += np.sign(est) == np.sign(info["distance_error_m"]) or abs(est) < 0.05
+    assert agree >= 35

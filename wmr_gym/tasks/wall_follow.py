@@ -128,21 +128,23 @@ class WallFollowTask(Task):
 
     # --- episode --------------------------------------------------------------------------------
     def draw_episode(self, i: int, rng: np.random.Generator, options: dict[str, Any]) -> Episode:
+        # options first: a random start is placed at the reference distance it will be held to
         reference = self.default_reference_m
+        if "reference_distance_m" in options:
+            reference = finite_option(
+                "reference_distance_m", options["reference_distance_m"], 0.9, 5.0
+            )
         case = options.get("case")
         goal_y = math.nan
         if case is not None:
             world = thesis_wall()
             start = THESIS_CASES[case]["start"]
             goal_y = THESIS_CASES[case]["goal_y_m"]
-            reference = 1.0
+            if "reference_distance_m" not in options:
+                reference = 1.0
         else:
             world = random_wall_follow_world(rng)
-            start = self._random_start(world, rng)
-        if "reference_distance_m" in options:
-            reference = finite_option(
-                "reference_distance_m", options["reference_distance_m"], 0.9, 5.0
-            )
+            start = self._random_start(world, rng, reference)
         if "start_pose" in options:
             start = self.pose_option("start_pose", options["start_pose"])
         return Episode(
@@ -152,14 +154,16 @@ class WallFollowTask(Task):
             info={"case": case, "reference_distance_m": reference},
         )
 
-    def _random_start(self, world: World, rng: np.random.Generator) -> tuple[float, float, float]:
+    def _random_start(
+        self, world: World, rng: np.random.Generator, reference_m: float
+    ) -> tuple[float, float, float]:
         tr = PathTracker(world.follow_path, world.follow_closed)  # along the wall itself
         usable = np.maximum(tr.length - 6.0, 0.0)
         i = int(rng.choice(len(usable), p=usable / usable.sum()))
         t = 3.0 + rng.uniform(0.0, usable[i])
         (ax, ay), (dx, dy) = tr.a[i], tr.d[i] / tr.length[i]
         # the wall is on the left: the robot stands to the right of the direction of travel
-        off = 0.5 * world.wall_thickness_m + self.default_reference_m + rng.uniform(-0.5, 0.5)
+        off = 0.5 * world.wall_thickness_m + reference_m + rng.uniform(-0.5, 0.5)
         x, y = ax + t * dx + off * dy, ay + t * dy - off * dx
         th = math.atan2(dy, dx) + rng.uniform(-1, 1) * math.radians(20)
         return (float(x), float(y), float(th))
