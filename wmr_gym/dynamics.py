@@ -398,6 +398,12 @@ def forward_dynamics(
     """
     params, weights, r1, r2 = unpack(robot, weights, radius_right_m, radius_left_m)
     v, w, tau_right, tau_left = _prep(v, w, tau_right, tau_left)
+    return forward_prepared(params, weights, r1, r2, v, w, tau_right, tau_left)
+
+
+def forward_prepared(params, weights, r1, r2, v, w, tau_right, tau_left):
+    """:func:`forward_dynamics` for callers that hold the model's parts and pass floats, or
+    arrays of one shape (the plant, every physics sub-step)."""
     st = _state(params, v, w, r1, r2)
     nl = _null(params, st, r1, r2, weights)
     if isinstance(v, np.ndarray):

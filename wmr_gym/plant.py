@@ -50,7 +50,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_dynamics
+from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_prepared
 from .params import RobotParams
 from .robot import RobotModel
 from .world import World
@@ -140,11 +140,10 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt):
     ``th, vx, vy, w``: heading, world velocity and yaw rate at the start of the sub-step.
     Returns the new world velocity and yaw rate, the wheels' rolled angles, and diagnostics.
     """
-    p = model.params
-    r1, r2 = model.radii_m
+    p, weights, r1, r2 = model.params, model.weights, model.radius_right_m, model.radius_left_m
     mid = th + 0.5 * w * dt  # heading in the middle of this sub-step's position update
     v = vx * xp.cos(mid) + vy * xp.sin(mid)
-    vdot, wdot, sol = forward_dynamics(model, v, w, tau1, tau2)
+    vdot, wdot, sol = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
     la = p.half_track_m
     dphi1 = (v + la * w) / r1 * dt
     dphi2 = (v - la * w) / r2 * dt
@@ -205,7 +204,8 @@ class BatchPlant:
         self.params = ParamsBatch([params] * self.n)
         self.robot_params: list[RobotParams] = [params] * self.n  # as last placed
         #: each robot's model (parameters, weights, true radii) as last placed
-        self.models: list[RobotModel] = [RobotModel(params, weights)] * self.n
+        r = params.wheel_radius_m
+        self.models: list[RobotModel] = [RobotModel(params, weights, r, r)] * self.n
         self.radii_m = np.full((self.n, 2), params.wheel_radius_m)  # true radii: right, left
         side = math.ceil(math.sqrt(self.n))
         k = np.arange(self.n)
