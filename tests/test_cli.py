@@ -338,3 +338,17 @@ def test_wmr_gym_console_script_exit_codes():
     assert proc.returncode == 2 and "no command" in proc.stderr
     proc = run("wmr_gym.cli", "evaluate", P2P, "--env", "WMRPointToPose-v0", "--seed", "-5")
     assert proc.returncode == 2 and "--seed" in last_line(proc)
+
+
+def test_version_flag_prints_the_package_version():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import wmr_gym
+
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.run(
+        [sys.executable, "-m", "wmr_gym.cli", "--version"], cwd=root, capture_output=True, text=True
+    )
+    assert proc.returncode == 0 and proc.stdout.strip() == f"wmr-gym {wmr_gym.__version__}"

@@ -14,7 +14,7 @@ from gymnasium.envs.registration import register, registry
 
 from .params import THESIS_PARAMS, RobotParams
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 __all__ = ["RobotParams", "THESIS_PARAMS", "ENV_IDS", "register_task", "__version__"]
 
 ENV_IDS = ("WMRWallFollow-v0", "WMRPointToPose-v0")

@@ -21,7 +21,7 @@ COMMANDS = {
 
 
 def usage() -> str:
-    lines = ["usage: wmr-gym {" + ",".join(COMMANDS) + "} [args...]", ""]
+    lines = ["usage: wmr-gym [--version] {" + ",".join(COMMANDS) + "} [args...]", ""]
     lines += [f"  {name:10s} python -m {mod}" for name, mod in COMMANDS.items()]
     return "\n".join(lines)
 
@@ -30,6 +30,11 @@ def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     if args and args[0] in ("-h", "--help"):
         print(usage())
+        return
+    if args and args[0] == "--version":
+        from wmr_gym import __version__
+
+        print(f"wmr-gym {__version__}")
         return
     if not args or args[0] not in COMMANDS:
         what = "no command given" if not args else f"unknown command {args[0]!r}"
