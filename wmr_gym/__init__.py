@@ -1,7 +1,7 @@
 """wmr_gym: Gymnasium environments of a torque-limited 4-wheel, 2-DOF wheeled mobile robot.
 
-``import wmr_gym`` registers ``WMRWallFollow-v0`` and ``WMRPointToPose-v0`` with string entry
-points, for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode=
+``import wmr_gym`` registers ``WMRWallFollow-v0``, ``WMRPointToPose-v0`` and the goal-conditioned
+``WMRPointToPoseGoal-v0`` (``Dict`` observations, ``compute_reward``) with string entry points, for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode=
 "vector_entry_point")`` (N robots in one native vector env); nothing heavy (pymunk, pygame) is
 imported until an env is made. :func:`register_task` registers a new task the same way.
 """
@@ -15,26 +15,43 @@ from gymnasium.envs.registration import register, registry
 from .params import THESIS_PARAMS, RobotParams
 
 __version__ = "0.1.0"
-__all__ = ["RobotParams", "THESIS_PARAMS", "ENV_IDS", "register_task", "__version__"]
+__all__ = [
+    "RobotParams",
+    "THESIS_PARAMS",
+    "ENV_IDS",
+    "GOAL_ENV_IDS",
+    "register_task",
+    "__version__",
+]
 
 ENV_IDS = ("WMRWallFollow-v0", "WMRPointToPose-v0")
+#: Goal-conditioned ids (``Dict`` observations, ``compute_reward``; not in ``ENV_IDS``, whose
+#: flat observations the controllers and benchmarks read).
+GOAL_ENV_IDS = ("WMRPointToPoseGoal-v0",)
 #: Episode length of every registered id (control steps; 30 s at the default 20 Hz).
 MAX_EPISODE_STEPS = 600
 
 
 def register_task(
-    env_id: str, task: str, max_episode_steps: int = MAX_EPISODE_STEPS, **kwargs: Any
+    env_id: str,
+    task: str,
+    max_episode_steps: int = MAX_EPISODE_STEPS,
+    *,
+    goal: bool = False,
+    **kwargs: Any,
 ) -> None:
     """Register ``env_id`` for a task given as ``"module:TaskClass"`` (a
     :class:`wmr_gym.tasks.Task` subclass): ``gym.make(env_id)`` then gives one robot on it and
     ``gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point")`` N robots.
-    ``kwargs`` become the id's default options."""
+    ``goal=True`` for a :class:`~wmr_gym.tasks.base.GoalTask` (the envs then have
+    ``compute_reward``). ``kwargs`` become the id's default options."""
     if env_id in registry:
         return
+    kind = "Goal" if goal else ""
     register(
         id=env_id,
-        entry_point="wmr_gym.envs.base:WMREnv",
-        vector_entry_point="wmr_gym.envs.vector:WMRVectorEnv",
+        entry_point=f"wmr_gym.envs.base:WMR{kind}Env",
+        vector_entry_point=f"wmr_gym.envs.vector:WMR{kind}VectorEnv",
         max_episode_steps=max_episode_steps,
         kwargs={"task": task, **kwargs},
     )
@@ -49,3 +66,7 @@ for _id, _name in (("WMRWallFollow-v0", "WallFollow"), ("WMRPointToPose-v0", "Po
             vector_entry_point=f"wmr_gym.envs.vector:WMR{_name}VectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
         )
+
+register_task(
+    "WMRPointToPoseGoal-v0", "wmr_gym.tasks.point_to_pose_goal:PointToPoseGoalTask", goal=True
+)

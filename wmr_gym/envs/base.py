@@ -41,10 +41,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..tasks.base import Task
+from ..tasks.base import GoalTask, Task
 from .core import COMMON_OPTIONS, DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, Sim
 
-__all__ = ["WMREnv", "WMRBaseEnv", "resolve_task", "split_options"]
+__all__ = ["WMREnv", "WMRGoalEnv", "WMRBaseEnv", "resolve_task", "split_options", "observation_row"]
 
 
 def resolve_task(task: type[Task] | str) -> type[Task]:
@@ -81,6 +81,13 @@ def row_info(arrays: dict[str, Any], i: int) -> dict[str, Any]:
         else:
             out[key] = float(v)
     return out
+
+
+def observation_row(obs: Any, i: int) -> Any:
+    """Robot ``i``'s observation from a task's ``observe`` (an (N, D) array, or a dict of them)."""
+    if isinstance(obs, dict):
+        return {k: v[i] for k, v in obs.items()}
+    return obs[i]
 
 
 def _plain(x: Any) -> Any:
@@ -128,7 +135,7 @@ class WMREnv(gym.Env):
             "physics_dt": cfg.physics_dt,
             "control_dt": cfg.control_dt,
         }
-        self.observation_space = self.task.layout.space()
+        self.observation_space = self.task.observation_space()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._started = False
         self._renderer: Any = None
@@ -155,7 +162,7 @@ class WMREnv(gym.Env):
         info.update(sim.reset_info(0, ep))
         if self.render_mode == "human":
             self.render()
-        return self.task.observe(sim)[0], info
+        return observation_row(self.task.observe(sim), 0), info
 
     def step(self, action):
         if not self._started:
@@ -173,7 +180,7 @@ class WMREnv(gym.Env):
         info["reward_terms"] = {k: float(one(v)) for k, v in res.terms.items()}
         info["is_success"] = bool(one(res.success))
         info["action_clipped"] = clipped
-        obs = self.task.observe(sim)[0]
+        obs = observation_row(self.task.observe(sim), 0)
         if self.render_mode == "human":
             self.render()
         return obs, float(one(res.reward)), bool(one(res.terminated)), False, info
@@ -207,6 +214,30 @@ class WMREnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
+
+
+class WMRGoalEnv(WMREnv):
+    """One robot on a goal-conditioned task (a :class:`~wmr_gym.tasks.base.GoalTask`): ``Dict``
+    observations and Gymnasium-Robotics' ``compute_reward`` / ``compute_terminated`` /
+    ``compute_truncated`` (what SB3's ``HerReplayBuffer`` calls), from the task; the task's
+    docstring (``help(env.unwrapped.task)``) documents the observation and the rewards."""
+
+    def __init__(
+        self, render_mode: str | None = None, *, task: type[Task] | str | None = None, **options
+    ) -> None:
+        super().__init__(render_mode, task=task, **options)
+        if not isinstance(self.task, GoalTask):
+            raise ValueError(f"WMRGoalEnv needs a GoalTask, got {type(self.task).__name__}")
+        self.goal_task: GoalTask = self.task
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        return self.goal_task.compute_reward(achieved_goal, desired_goal, info)
+
+    def compute_terminated(self, achieved_goal, desired_goal, info):
+        return self.goal_task.compute_terminated(achieved_goal, desired_goal, info)
+
+    def compute_truncated(self, achieved_goal, desired_goal, info):
+        return self.goal_task.compute_truncated(achieved_goal, desired_goal, info)
 
 
 #: The name of the first version; kept for code that subclassed it.

@@ -40,13 +40,19 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..tasks.base import Episode, Task
+from ..tasks.base import Episode, GoalTask, Task
 from ..tasks.point_to_pose import PointToPoseTask
 from ..tasks.wall_follow import WallFollowTask
-from .base import resolve_task, split_options
+from .base import observation_row, resolve_task, split_options
 from .core import DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, Sim
 
-__all__ = ["WMRVectorEnv", "WMRWallFollowVectorEnv", "WMRPointToPoseVectorEnv", "vector_info"]
+__all__ = [
+    "WMRVectorEnv",
+    "WMRGoalVectorEnv",
+    "WMRWallFollowVectorEnv",
+    "WMRPointToPoseVectorEnv",
+    "vector_info",
+]
 
 
 def vector_info(arrays: dict[str, Any], n: int, mask: np.ndarray | None = None) -> dict[str, Any]:
@@ -163,7 +169,7 @@ class WMRVectorEnv(VectorEnv):
             "control_dt": cfg.control_dt,
             "autoreset_mode": mode,
         }
-        self.single_observation_space = self.task.layout.space()
+        self.single_observation_space = self.task.observation_space()
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -251,7 +257,7 @@ class WMRVectorEnv(VectorEnv):
             if final is not None:
                 obs_arr = np.full(self.num_envs, None, dtype=object)
                 for i in np.flatnonzero(done):
-                    obs_arr[i] = final_obs[i]
+                    obs_arr[i] = observation_row(final_obs, i)
                 info["final_obs"], info["_final_obs"] = obs_arr, done.copy()
                 info["final_info"], info["_final_info"] = final, done.copy()
         else:
@@ -309,6 +315,27 @@ class WMRVectorEnv(VectorEnv):
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
+
+
+class WMRGoalVectorEnv(WMRVectorEnv):
+    """N robots on a goal-conditioned task (see :class:`~wmr_gym.envs.base.WMRGoalEnv`):
+    observations are dicts of (N, ...) arrays; ``compute_reward`` and the others take a batch
+    of goals with this env's ``info`` (a dict of arrays) or a sequence of per-env dicts."""
+
+    def __init__(self, num_envs: int = 1, *args: Any, **kwargs: Any) -> None:
+        super().__init__(num_envs, *args, **kwargs)
+        if not isinstance(self.task, GoalTask):
+            raise ValueError(f"WMRGoalVectorEnv needs a GoalTask, got {type(self.task).__name__}")
+        self.goal_task: GoalTask = self.task
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        return self.goal_task.compute_reward(achieved_goal, desired_goal, info)
+
+    def compute_terminated(self, achieved_goal, desired_goal, info):
+        return self.goal_task.compute_terminated(achieved_goal, desired_goal, info)
+
+    def compute_truncated(self, achieved_goal, desired_goal, info):
+        return self.goal_task.compute_truncated(achieved_goal, desired_goal, info)
 
 
 class WMRWallFollowVectorEnv(WMRVectorEnv):

@@ -32,6 +32,7 @@ __all__ = [
     "StepResult",
     "Overlay",
     "Task",
+    "GoalTask",
     "ScalarMath",
     "finite_option",
 ]
@@ -223,9 +224,14 @@ class Task(ABC):
         """Set robot ``i``'s task state once the plant holds the episode's start."""
 
     # --- every control step ---------------------------------------------------------------------
+    def observation_space(self) -> spaces.Space:
+        """One robot's observation space (default: the layout's ``Box``)."""
+        return self.layout.space()
+
     @abstractmethod
-    def observe(self, sim: Sim) -> np.ndarray:
-        """Observations (N, len(layout)), float32, inside the layout's bounds."""
+    def observe(self, sim: Sim) -> Any:
+        """Observations (N, len(layout)), float32, inside the layout's bounds (or, for a task
+        with a ``Dict`` :meth:`observation_space`, a dict of such arrays, one per key)."""
 
     @abstractmethod
     def evaluate(self, sim: Sim) -> StepResult:
@@ -261,3 +267,38 @@ class Task(ABC):
         return tuple(finite_option(name, v, lo, hi) for v in value[:2]) + (
             finite_option(name, value[2]),
         )
+
+
+class GoalTask(Task):
+    """A goal-conditioned task, in Gymnasium-Robotics' ``GoalEnv`` convention (the one SB3's
+    ``HerReplayBuffer`` relabels): ``observe`` returns ``{"observation": (N, len(layout)),
+    "achieved_goal": (N, len(goal_layout)), "desired_goal": (N, len(goal_layout))}``, and
+    ``compute_reward(achieved_goal, desired_goal, info)`` gives exactly the reward ``evaluate``
+    gave, for one transition (goals (G,)) or a batch ((B, G), ``info`` a sequence of B dicts or a
+    dict of arrays). The envs :class:`~wmr_gym.envs.base.WMRGoalEnv` and
+    :class:`~wmr_gym.envs.vector.WMRGoalVectorEnv` expose the three ``compute_*`` methods."""
+
+    #: the layout of ``achieved_goal`` and ``desired_goal``
+    goal_layout: ClassVar[ObsLayout]
+
+    def observation_space(self) -> spaces.Dict:
+        return spaces.Dict(
+            {
+                "observation": self.layout.space(),
+                "achieved_goal": self.goal_layout.space(),
+                "desired_goal": self.goal_layout.space(),
+            }
+        )
+
+    @abstractmethod
+    def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
+        """The reward of transitions ending in ``achieved_goal`` when ``desired_goal`` is sought."""
+
+    @abstractmethod
+    def compute_terminated(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
+        """Whether those transitions end the episode (as ``step``'s ``terminated``)."""
+
+    def compute_truncated(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
+        """Never from the goals: time limits are the env's (``max_episode_steps``)."""
+        shape = np.broadcast_shapes(np.shape(achieved_goal)[:-1], np.shape(desired_goal)[:-1])
+        return np.zeros(shape, dtype=bool)[()]
