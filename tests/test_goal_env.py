@@ -376,3 +376,27 @@ def test_sac_with_her_on_the_native_vector_env():
     model.learn(600)
     assert model.num_timesteps >= 600
     _check_relabelled(model, 100)
+
+
+def test_sac_hyperparameters_build_sac_with_her_as_rl_zoo3_would():
+    from pathlib import Path
+
+    import yaml
+    from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3.common.env_util import make_vec_env
+
+    path = Path(__file__).resolve().parent.parent / "agents" / "hyperparams" / "sac.yml"
+    hp = dict(yaml.safe_load(path.read_text())[GOAL_ID])
+    n_envs, env_kwargs = hp.pop("n_envs"), hp.pop("env_kwargs")
+    assert hp.pop("n_timesteps") > 0
+    normalize = eval(hp.pop("normalize"))  # rl-zoo3 evaluates these strings
+    assert normalize["norm_reward"] is False  # HER's relabelled rewards are not normalised
+    for key in ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs"):
+        hp[key] = eval(hp[key], {"HerReplayBuffer": HerReplayBuffer})
+    assert hp["replay_buffer_class"] is HerReplayBuffer
+    assert hp["replay_buffer_kwargs"]["copy_info_dict"] is True
+    assert hp["learning_starts"] >= 600 * n_envs  # one full episode per sub-env first
+    hp["buffer_size"] = 10_000  # (the file's 1e6 would allocate a million info dicts)
+    env = make_vec_env(GOAL_ID, n_envs=n_envs, seed=0, env_kwargs=env_kwargs)
+    model = SAC(env=env, device="cpu", **hp)
+    assert model.gamma == hp["gamma"] and isinstance(model.replay_buffer, HerReplayBuffer)
