@@ -1,4 +1,31 @@
-"""Point to pose as a goal-conditioned task: ``WMRPointToPoseGoal-v0`` (Gymnasium-Robotics'
+"""Point to pose as a goal-conditioned task: ``WMRPointToPoseGoal-v0`` (see
+:class:`PointToPoseGoalTask`)."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .base import Episode, GoalTask, ObsField, ObsLayout, StepResult
+from .point_to_pose import PointToPoseTask
+
+if TYPE_CHECKING:
+    from ..envs.core import Sim
+
+__all__ = ["PointToPoseGoalTask", "GOAL_INFO_KEYS", "REWARD_TYPES"]
+
+#: ``info`` entries that ``compute_reward`` needs (scalars per transition)
+GOAL_INFO_KEYS = ("v_m_per_s", "w_rad_per_s", "collision")
+REWARD_TYPES = ("sparse", "dense")
+#: the flat task's stop condition (``PointToPoseTask.evaluate``)
+STOP_SPEED_M_PER_S = 0.1
+STOP_YAW_RATE_RAD_PER_S = 0.2
+
+_DOC = """Point to pose as a goal-conditioned task: ``WMRPointToPoseGoal-v0`` (Gymnasium-Robotics'
 ``GoalEnv`` convention, for SB3's ``HerReplayBuffer``).
 
 Same episodes as ``WMRPointToPose-v0`` (the flat task's :meth:`draw_episode`: same seed, same
@@ -45,7 +72,8 @@ Per control step, computed from ``(achieved_goal, desired_goal, info)`` only, so
   Highest (near 0) at the goal; success still ends the episode.
 
 The reward uses only additions, products and square roots (no trigonometry): they round the same
-in any NumPy loop, so the batch and the step agree to the bit.
+in any NumPy loop, so the batch and the step agree to the bit. (In the vector env's next-step
+autoreset, the step that restarts a sub-env is no transition: its reward is 0.)
 
 ## Episode End
 Terminated on success (``compute_terminated``). A collision does **not** end the episode (it is
@@ -57,30 +85,6 @@ an episode that a crash ends would pay the agent to crash. Truncated by ``max_ep
 ``reward_type`` (``"sparse"`` or ``"dense"``), ``position_tolerance_m``,
 ``heading_tolerance_deg``, plus the options of :mod:`wmr_gym.envs.base`.
 """
-
-from __future__ import annotations
-
-import math
-import textwrap
-from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
-
-from .base import Episode, GoalTask, ObsField, ObsLayout, StepResult
-from .point_to_pose import PointToPoseTask
-
-if TYPE_CHECKING:
-    from ..envs.core import Sim
-
-__all__ = ["PointToPoseGoalTask", "GOAL_INFO_KEYS", "REWARD_TYPES"]
-
-#: ``info`` entries that ``compute_reward`` needs (scalars per transition)
-GOAL_INFO_KEYS = ("v_m_per_s", "w_rad_per_s", "collision")
-REWARD_TYPES = ("sparse", "dense")
-#: the flat task's stop condition (``PointToPoseTask.evaluate``)
-STOP_SPEED_M_PER_S = 0.1
-STOP_YAW_RATE_RAD_PER_S = 0.2
 
 _OBS_NAMES = (
     "speed",
@@ -95,7 +99,7 @@ _OBS_NAMES = (
 
 
 class PointToPoseGoalTask(PointToPoseTask, GoalTask):
-    __doc__ = __doc__
+    __doc__ = _DOC
 
     layout = ObsLayout(
         tuple(PointToPoseTask.layout.fields[PointToPoseTask.layout[n]] for n in _OBS_NAMES)
