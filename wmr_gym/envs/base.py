@@ -44,7 +44,15 @@ from gymnasium import spaces
 from ..tasks.base import GoalTask, Task
 from .core import COMMON_OPTIONS, DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, Sim
 
-__all__ = ["WMREnv", "WMRGoalEnv", "WMRBaseEnv", "resolve_task", "split_options", "observation_row"]
+__all__ = [
+    "WMREnv",
+    "WMRGoalEnv",
+    "WMRBaseEnv",
+    "GoalMethods",
+    "resolve_task",
+    "split_options",
+    "observation_row",
+]
 
 
 def resolve_task(task: type[Task] | str) -> type[Task]:
@@ -216,19 +224,16 @@ class WMREnv(gym.Env):
         return state
 
 
-class WMRGoalEnv(WMREnv):
-    """One robot on a goal-conditioned task (a :class:`~wmr_gym.tasks.base.GoalTask`): ``Dict``
-    observations and Gymnasium-Robotics' ``compute_reward`` / ``compute_terminated`` /
-    ``compute_truncated`` (what SB3's ``HerReplayBuffer`` calls), from the task; the task's
-    docstring (``help(env.unwrapped.task)``) documents the observation and the rewards."""
+class GoalMethods:
+    """Gymnasium-Robotics' ``compute_reward`` / ``compute_terminated`` / ``compute_truncated``
+    (what SB3's ``HerReplayBuffer`` calls), from the env's :class:`GoalTask` ``goal_task``."""
 
-    def __init__(
-        self, render_mode: str | None = None, *, task: type[Task] | str | None = None, **options
-    ) -> None:
-        super().__init__(render_mode, task=task, **options)
-        if not isinstance(self.task, GoalTask):
-            raise ValueError(f"WMRGoalEnv needs a GoalTask, got {type(self.task).__name__}")
-        self.goal_task: GoalTask = self.task
+    goal_task: GoalTask
+
+    def _check_goal_task(self, task: Task) -> None:
+        if not isinstance(task, GoalTask):
+            raise ValueError(f"{type(self).__name__} needs a GoalTask, got {type(task).__name__}")
+        self.goal_task = task
 
     def compute_reward(self, achieved_goal, desired_goal, info):
         return self.goal_task.compute_reward(achieved_goal, desired_goal, info)
@@ -238,6 +243,18 @@ class WMRGoalEnv(WMREnv):
 
     def compute_truncated(self, achieved_goal, desired_goal, info):
         return self.goal_task.compute_truncated(achieved_goal, desired_goal, info)
+
+
+class WMRGoalEnv(GoalMethods, WMREnv):
+    """One robot on a goal-conditioned task (a :class:`~wmr_gym.tasks.base.GoalTask`): ``Dict``
+    observations and :class:`GoalMethods`; the task's docstring (``help(env.unwrapped.task)``)
+    documents the observation and the rewards."""
+
+    def __init__(
+        self, render_mode: str | None = None, *, task: type[Task] | str | None = None, **options
+    ) -> None:
+        super().__init__(render_mode, task=task, **options)
+        self._check_goal_task(self.task)
 
 
 #: The name of the first version; kept for code that subclassed it.

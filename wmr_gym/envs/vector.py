@@ -40,10 +40,10 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..tasks.base import Episode, GoalTask, Task
+from ..tasks.base import Episode, Task
 from ..tasks.point_to_pose import PointToPoseTask
 from ..tasks.wall_follow import WallFollowTask
-from .base import observation_row, resolve_task, split_options
+from .base import GoalMethods, observation_row, resolve_task, split_options
 from .core import DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, Sim
 
 __all__ = [
@@ -317,25 +317,14 @@ class WMRVectorEnv(VectorEnv):
         return state
 
 
-class WMRGoalVectorEnv(WMRVectorEnv):
+class WMRGoalVectorEnv(GoalMethods, WMRVectorEnv):
     """N robots on a goal-conditioned task (see :class:`~wmr_gym.envs.base.WMRGoalEnv`):
     observations are dicts of (N, ...) arrays; ``compute_reward`` and the others take a batch
     of goals with this env's ``info`` (a dict of arrays) or a sequence of per-env dicts."""
 
     def __init__(self, num_envs: int = 1, *args: Any, **kwargs: Any) -> None:
         super().__init__(num_envs, *args, **kwargs)
-        if not isinstance(self.task, GoalTask):
-            raise ValueError(f"WMRGoalVectorEnv needs a GoalTask, got {type(self.task).__name__}")
-        self.goal_task: GoalTask = self.task
-
-    def compute_reward(self, achieved_goal, desired_goal, info):
-        return self.goal_task.compute_reward(achieved_goal, desired_goal, info)
-
-    def compute_terminated(self, achieved_goal, desired_goal, info):
-        return self.goal_task.compute_terminated(achieved_goal, desired_goal, info)
-
-    def compute_truncated(self, achieved_goal, desired_goal, info):
-        return self.goal_task.compute_truncated(achieved_goal, desired_goal, info)
+        self._check_goal_task(self.task)
 
 
 class WMRWallFollowVectorEnv(WMRVectorEnv):
