@@ -43,10 +43,16 @@ from gymnasium.vector.utils import batch_space
 from ..tasks.base import Episode, Task
 from ..tasks.point_to_pose import PointToPoseTask
 from ..tasks.wall_follow import WallFollowTask
-from .base import resolve_task, split_options
+from .base import GoalMethods, observation_row, resolve_task, split_options
 from .core import DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, RendererOwner, Sim
 
-__all__ = ["WMRVectorEnv", "WMRWallFollowVectorEnv", "WMRPointToPoseVectorEnv", "vector_info"]
+__all__ = [
+    "WMRVectorEnv",
+    "WMRGoalVectorEnv",
+    "WMRWallFollowVectorEnv",
+    "WMRPointToPoseVectorEnv",
+    "vector_info",
+]
 
 
 def vector_info(arrays: dict[str, Any], n: int, mask: np.ndarray | None = None) -> dict[str, Any]:
@@ -163,7 +169,7 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
             "control_dt": cfg.control_dt,
             "autoreset_mode": mode,
         }
-        self.single_observation_space = self.task.layout.space()
+        self.single_observation_space = self.task.observation_space()
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -250,7 +256,7 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
             if final is not None:
                 obs_arr = np.full(self.num_envs, None, dtype=object)
                 for i in np.flatnonzero(done):
-                    obs_arr[i] = final_obs[i]
+                    obs_arr[i] = observation_row(final_obs, i)
                 info["final_obs"], info["_final_obs"] = obs_arr, done.copy()
                 info["final_info"], info["_final_info"] = final, done.copy()
         else:
@@ -297,6 +303,16 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._close_renderer()
+
+
+class WMRGoalVectorEnv(GoalMethods, WMRVectorEnv):
+    """N robots on a goal-conditioned task (see :class:`~wmr_gym.envs.base.WMRGoalEnv`):
+    observations are dicts of (N, ...) arrays; ``compute_reward`` and the others take a batch
+    of goals with this env's ``info`` (a dict of arrays) or a sequence of per-env dicts."""
+
+    def __init__(self, num_envs: int = 1, *args: Any, **kwargs: Any) -> None:
+        super().__init__(num_envs, *args, **kwargs)
+        self._check_goal_task(self.task)
 
 
 class WMRWallFollowVectorEnv(WMRVectorEnv):
