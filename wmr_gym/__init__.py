@@ -1,9 +1,10 @@
 """wmr_gym: Gymnasium environments of a torque-limited 4-wheel, 2-DOF wheeled mobile robot.
 
 ``import wmr_gym`` registers ``WMRWallFollow-v0``, ``WMRPointToPose-v0`` and the goal-conditioned
-``WMRPointToPoseGoal-v0`` (``Dict`` observations, ``compute_reward``) with string entry points, for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode=
-"vector_entry_point")`` (N robots in one native vector env); nothing heavy (pymunk, pygame) is
-imported until an env is made. :func:`register_task` registers a new task the same way.
+``WMRPointToPoseGoal-v0`` (``Dict`` observations, ``compute_reward``) with string entry points,
+for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
+(N robots in one native vector env); nothing heavy (pymunk, pygame) is imported until an env is
+made. :func:`register_task` registers a new task the same way.
 """
 
 from __future__ import annotations
