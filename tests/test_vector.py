@@ -277,3 +277,31 @@ def test_single_env_info_is_the_vector_info_of_its_row(env_id):
     for key, val in ref.items():
         np.testing.assert_array_equal(mine[key], val, err_msg=key)
         assert type(mine[key]) is type(val), key
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_random_steps_stay_inside_the_declared_spaces(env_id):
+    venv = make_vec(env_id, 16, domain_randomization=True)
+    obs, _ = venv.reset(seed=1)
+    venv.action_space.seed(1)
+    for _ in range(200):
+        obs, rew, term, trunc, info = venv.step(venv.action_space.sample())
+        assert venv.observation_space.contains(obs)
+        assert np.all(np.isfinite(rew)) and rew.dtype == np.float64
+        assert term.dtype == bool and trunc.dtype == bool
+
+
+def test_vector_env_pickles_and_continues_identically():
+    import pickle
+
+    venv = make_vec("WMRPointToPose-v0", 4)
+    venv.reset(seed=3)
+    a = np.full((4, 2), 0.2, dtype=np.float32)
+    for _ in range(5):
+        venv.step(a)
+    clone = pickle.loads(pickle.dumps(venv.unwrapped))
+    for _ in range(20):
+        o1, r1, *_ = venv.step(a)
+        o2, r2, *_ = clone.step(a)
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)

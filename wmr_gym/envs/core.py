@@ -223,7 +223,6 @@ class Sim:
             raise ValueError(f"Sim: scalar mode is for one robot, got {n}")
         #: one robot on plain numbers (the single env) or N on arrays: see tasks.base.ScalarMath
         self.scalar = scalar
-        self.xp: Any = ScalarMath if scalar else np
         self.r: Any = 0 if scalar else slice(None)
         base = config.base_params
         self.plant = BatchPlant(n, base, config.physics_dt)
@@ -260,6 +259,11 @@ class Sim:
         self.trail_true: list[list[tuple[float, float]]] = [[] for _ in range(n)]
         self.trail_est: list[list[tuple[float, float]]] = [[] for _ in range(n)]
         self._all = np.ones(n, dtype=bool)
+
+    @property
+    def xp(self) -> Any:
+        """NumPy for N robots, :class:`~wmr_gym.tasks.base.ScalarMath` in scalar mode."""
+        return ScalarMath if self.scalar else np
 
     # ------------------------------------------------------------------------------------------
     def reset_robot(
