@@ -127,3 +127,19 @@ def test_reset_rebuilds_space_for_replay():
         return out
 
     assert run() == run()
+
+
+def test_castor_lift_off_is_reported_when_braking_hard_from_speed():
+    # braking shifts load forward: from 8 m/s at full reverse torque the rear castor's
+    # normal load goes negative in the rigid model (issue 13); at rest nothing lifts
+    plant = PymunkPlant(P)
+    plant.step(0.0, 0.0, 5)
+    assert not plant.batch.castor_lifted[0]
+    plant.reset(v_m_per_s=8.0)
+    lifted = False
+    for _ in range(20):
+        plant.step(-30.0, -30.0, 5)
+        lifted |= bool(plant.batch.castor_lifted[0])
+        if plant.normal_loads_n[3] < 0:
+            assert plant.batch.castor_lifted[0]
+    assert lifted

@@ -182,7 +182,7 @@ class BatchPlant:
     Per-robot state (arrays, world frames): ``pose`` (N, 3: x m, y m, theta rad, unwrapped),
     ``v_m_per_s``, ``w_rad_per_s``, ``wheel_angle_rad`` (N, 2: right, left), and after each
     :meth:`step`: ``applied_torque_nm`` (N, 2), ``saturated`` (N, 2), ``in_contact``,
-    ``contact_impulse_ns``, ``skidding``, ``lateral_slip_m_per_s``,
+    ``contact_impulse_ns``, ``skidding``, ``castor_lifted``, ``lateral_slip_m_per_s``,
     ``traction_exceeds_friction``, ``normal_loads_n`` (N, 4: right, left, front, rear).
     """
 
@@ -245,6 +245,9 @@ class BatchPlant:
         self.in_contact = np.zeros(self.n, dtype=bool)
         self.contact_impulse_ns = np.zeros(self.n)
         self.skidding = np.zeros(self.n, dtype=bool)
+        #: a castor's normal load went below zero during the last step: the robot would tip
+        #: (the rigid model keeps it down; the thesis's model has no lift-off)
+        self.castor_lifted = np.zeros(self.n, dtype=bool)
         self.lateral_slip_m_per_s = np.zeros(self.n)
         self.traction_exceeds_friction = np.zeros(self.n, dtype=bool)
         self.normal_loads_n = np.tile(np.array(params.rest_normal_loads_n), (self.n, 1))
@@ -357,6 +360,7 @@ class BatchPlant:
         self.in_contact[i] = False
         self.contact_impulse_ns[i] = 0.0
         self.skidding[i] = False
+        self.castor_lifted[i] = False
         self.lateral_slip_m_per_s[i] = 0.0
         self.traction_exceeds_friction[i] = False
         self.normal_loads_n[i] = params.rest_normal_loads_n
@@ -426,6 +430,7 @@ class BatchPlant:
         model = RobotModel(self.params, self.weights, self.radius_right_m, self.radius_left_m)
         t1, t2 = self.applied_torque_nm[:, 0], self.applied_torque_nm[:, 1]
         skid_any = np.zeros(self.n, dtype=bool)
+        lift_any = np.zeros(self.n, dtype=bool)
         rec, (fc, tc) = self._force_rec, self._force_cols
         order = self._inverse
         for _ in range(n_substeps):
@@ -438,6 +443,7 @@ class BatchPlant:
             self.wheel_angle_rad[:, 0] += d1
             self.wheel_angle_rad[:, 1] += d2
             skid_any |= skid
+            lift_any |= np.minimum(sol.n_front, sol.n_rear) < 0.0
             # hand the new velocity to Chipmunk as the force that integrates to it
             rec[order, fc] = self.mass * (vxn - vx) / dt
             rec[order, fc + 1] = self.mass * (vyn - vy) / dt
@@ -447,6 +453,7 @@ class BatchPlant:
             space.step(dt)
             self._read_state()
         self._diagnostics(skid_any, lat, sol, trac)
+        self.castor_lifted = lift_any
 
     def _step_scalar(self, tau_right_nm: Any, tau_left_nm: Any, n_substeps: int) -> None:
         """N = 1 in plain floats (NumPy's per-call cost would dominate a single robot)."""
@@ -469,7 +476,7 @@ class BatchPlant:
         model = self.models[0]
         a1, a2 = float(self.wheel_angle_rad[0, 0]), float(self.wheel_angle_rad[0, 1])
         m, iz = body.mass, body.moment
-        skid_any = False
+        skid_any = lift_any = False
         for _ in range(n_substeps):
             th = body.angle
             vx, vy = body.velocity
@@ -480,6 +487,7 @@ class BatchPlant:
             a1 += d1
             a2 += d2
             skid_any = skid_any or skid
+            lift_any = lift_any or sol.n_front < 0.0 or sol.n_rear < 0.0
             body.force = (m * (vxn - vx) / dt, m * (vyn - vy) / dt)
             body.torque = iz * (wn - w) / dt
             space.step(dt)
@@ -495,6 +503,7 @@ class BatchPlant:
         mid = th + 0.5 * w * dt
         self.v_m_per_s[0] = vx * math.cos(mid) + vy * math.sin(mid)
         self.skidding[0] = skid_any
+        self.castor_lifted[0] = lift_any
         self.lateral_slip_m_per_s[0] = lat
         self.traction_exceeds_friction[0] = trac
         self.normal_loads_n[0] = (sol.n_right, sol.n_left, sol.n_front, sol.n_rear)

@@ -372,6 +372,8 @@ class Sim:
             "collision": cp(plant.in_contact),
             "skidding": cp(plant.skidding),
             "traction_exceeds_friction": cp(plant.traction_exceeds_friction),
+            "castor_lifted": cp(plant.castor_lifted),
+            "wheel_speed_rad_per_s": action_order(plant.wheel_rates()),  # left, right
             "time_s": cp(plant.time_s),
             "energy_j": cp(self.energy_j),
             **{
@@ -397,6 +399,8 @@ class Sim:
             "collision": bool(plant.in_contact[i]),
             "skidding": bool(plant.skidding[i]),
             "traction_exceeds_friction": bool(plant.traction_exceeds_friction[i]),
+            "castor_lifted": bool(plant.castor_lifted[i]),
+            "wheel_speed_rad_per_s": plant.wheel_rates()[i, ::-1].copy(),  # left, right
             "time_s": float(plant.time_s[i]),
             "energy_j": float(self.energy_j[i]),
         }
