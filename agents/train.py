@@ -556,6 +556,10 @@ def _train(
             callback_on_new_best=SaveBestNorm(),
         ),
     ]
+    if args.vec_env == "native":  # the env's own metrics (success, collisions, torque limit,
+        from wmr_gym.sb3 import EnvMetricsCallback  # cost, reward terms) in TensorBoard
+
+        callbacks.append(EnvMetricsCallback())
     if bc_info:
         callbacks.append(make_actor_warmup(args.actor_warmup))
     final = run / f"{args.env}.zip"

@@ -305,3 +305,51 @@ def test_vector_env_pickles_and_continues_identically():
         o2, r2, *_ = clone.step(a)
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
+
+
+def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from stable_baselines3 import PPO
+
+    from wmr_gym.sb3 import EnvMetricsCallback, make_sb3_vec_env
+
+    venv = make_sb3_vec_env("WMRWallFollow-v0", 2, seed=0)
+    venv.set_options(_crash_options("WMRWallFollow-v0"))
+    venv.reset()
+    total = np.zeros(2)
+    for _ in range(40):
+        _, rew, done, infos = venv.step(np.ones((2, 2), dtype=np.float32))
+        total += rew
+        if done.any():
+            break
+    assert done.all()
+    for i in range(2):
+        m = infos[i]["episode_metrics"]
+        terms = sum(v for k, v in m.items() if k.startswith("reward/"))
+        assert terms == pytest.approx(total[i], rel=1e-5)  # the terms add up to the return
+        assert m["collided"] == 1.0 and m["reward/collision"] == -10.0
+        assert 0.9 <= m["saturated_fraction"] <= 1.0  # full torque every step
+    torch.set_num_threads(1)
+    from stable_baselines3.common.logger import KVWriter, Logger
+
+    class Capture(KVWriter):
+        def __init__(self):
+            self.rows = []
+
+        def write(self, key_values, key_excluded, step=0):
+            self.rows.append(dict(key_values))
+
+        def close(self):
+            pass
+
+    cap = Capture()
+    short = make_sb3_vec_env("WMRPointToPose-v0", 8, seed=0, env_kwargs={"max_episode_steps": 20})
+    model = PPO("MlpPolicy", short, n_steps=32, batch_size=128, n_epochs=1, seed=0)
+    model.set_logger(Logger(None, [cap]))
+    model.learn(32 * 8 * 2, callback=EnvMetricsCallback())
+    logged = [r for r in cap.rows if "env/success_rate" in r]
+    assert logged, cap.rows
+    row = logged[-1]
+    assert 0.0 <= row["env/success_rate"] <= 1.0 and 0.0 <= row["env/saturated_fraction"] <= 1.0
+    assert "env/reward/approach" in row and "env/cost_per_step" in row

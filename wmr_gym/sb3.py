@@ -9,24 +9,30 @@ vector env runs with ``autoreset_mode=SameStep``) with ``info["terminal_observat
 ``get_attr`` / ``env_method`` reach the vector env (every sub-env shares its attributes).
 
 Per-env ``infos`` are kept lean for speed: an empty dict each step, and on an episode's end the
-terminal observation, ``TimeLimit.truncated``, ``is_success`` and the final step's scalar
-``info`` entries (``collision``, ``cost``, ``energy_j``, the task's errors, each reward term as
-``reward/<name>``). ``info_keys=("cost", ...)`` adds those entries to every step's dicts.
+terminal observation, ``TimeLimit.truncated``, ``is_success``, the final step's scalar ``info``
+entries (``collision``, ``cost``, ``energy_j``, the task's errors, each reward term as
+``reward/<name>``) and the episode's totals in ``info["episode_metrics"]``: every reward term
+summed over the episode (``reward/<name>``), the fraction of steps with a motor at its torque
+limit (``saturated_fraction``), the mean ``cost``, and whether it ever touched a wall
+(``collided``). :class:`EnvMetricsCallback` logs them to TensorBoard.
+``info_keys=("cost", ...)`` adds entries to every step's dicts.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from .envs.vector import WMRVectorEnv
 
-__all__ = ["SB3VecEnv", "make_sb3_vec_env"]
+__all__ = ["SB3VecEnv", "make_sb3_vec_env", "EnvMetricsCallback"]
 
 
 def _scalars(info: dict[str, Any], i: int) -> dict[str, Any]:
@@ -67,6 +73,8 @@ class SB3VecEnv(VecEnv):
         self.render_mode = venv.render_mode
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
         self._actions: np.ndarray | None = None
+        self._sums: dict[str, np.ndarray] = {}
+        self._steps = np.zeros(self.num_envs)
 
     # --- the VecEnv API -------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
@@ -75,6 +83,7 @@ class SB3VecEnv(VecEnv):
         if opts is None:
             raise ValueError("SB3VecEnv: per-sub-env reset options differ; pass one dict")
         obs, info = self.venv.reset(seed=seeds, options=opts or None)
+        self._sums, self._steps = {}, np.zeros(self.num_envs)
         self.reset_infos = [_scalars(info, i) for i in range(self.num_envs)]
         self._reset_seeds()
         self._reset_options()
@@ -90,6 +99,7 @@ class SB3VecEnv(VecEnv):
         self._actions = None
         dones = terminated | truncated
         n = self.num_envs
+        self._accumulate(info["final_info"] if "final_info" in info else info, dones)
         if self.info_keys:
             cols = {k: info[k] for k in self.info_keys}
             infos: list[dict[str, Any]] = [
@@ -104,7 +114,40 @@ class SB3VecEnv(VecEnv):
                 infos[i].update(_scalars(final, int(i)))
                 infos[i]["terminal_observation"] = final_obs[i]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                infos[i]["episode_metrics"] = self._episode_metrics(int(i))
+            for v in self._sums.values():
+                v[dones] = 0.0
+            self._steps[dones] = 0.0
         return obs, reward.astype(np.float32), dones, infos
+
+    def _accumulate(self, final: dict[str, Any], dones: np.ndarray) -> None:
+        """Add this step to every sub-env's episode totals (ended sub-envs: from final_info)."""
+        step_info = final
+        rows = np.ones(self.num_envs, dtype=bool)
+        sums = self._sums
+        for k, v in step_info.get("reward_terms", {}).items():
+            if not k.startswith("_"):
+                sums.setdefault(f"reward/{k}", np.zeros(self.num_envs))[rows] += v[rows]
+        sat = np.any(step_info["saturated"], axis=1) if "saturated" in step_info else None
+        if sat is not None:
+            sums.setdefault("saturated_steps", np.zeros(self.num_envs))[rows] += sat[rows]
+        if "cost" in step_info:
+            sums.setdefault("cost_sum", np.zeros(self.num_envs))[rows] += step_info["cost"][rows]
+        if "collision" in step_info:
+            hit = sums.setdefault("collided", np.zeros(self.num_envs))
+            hit[rows] = np.maximum(hit[rows], step_info["collision"][rows])
+        self._steps += 1
+
+    def _episode_metrics(self, i: int) -> dict[str, float]:
+        steps = max(float(self._steps[i]), 1.0)
+        out = {k: float(v[i]) for k, v in self._sums.items() if k.startswith("reward/")}
+        if "saturated_steps" in self._sums:
+            out["saturated_fraction"] = float(self._sums["saturated_steps"][i]) / steps
+        if "cost_sum" in self._sums:
+            out["cost_per_step"] = float(self._sums["cost_sum"][i]) / steps
+        if "collided" in self._sums:
+            out["collided"] = float(self._sums["collided"][i])
+        return out
 
     def close(self) -> None:
         self.venv.close()
@@ -167,3 +210,34 @@ def make_sb3_vec_env(
     if seed is not None:
         out.seed(seed)
     return out
+
+
+class EnvMetricsCallback(BaseCallback):
+    """Logs the env's own metrics to TensorBoard (and SB3's logger) after each rollout, as means
+    over the last ``window`` finished episodes: ``env/success_rate``, ``env/collision_rate``,
+    ``env/saturated_fraction`` (steps with a motor at its torque limit), ``env/cost_per_step``
+    and ``env/reward/<term>`` (each reward term's episode sum). Reads the ``episode_metrics``
+    that :class:`SB3VecEnv` puts in an ended episode's info."""
+
+    def __init__(self, window: int = 100, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.window = int(window)
+        self.episodes: deque[dict[str, float]] = deque(maxlen=self.window)
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            metrics = info.get("episode_metrics")
+            if metrics is not None:
+                self.episodes.append(
+                    {**metrics, "success": float(bool(info.get("is_success", False)))}
+                )
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if not self.episodes:
+            return
+        keys = set().union(*self.episodes)
+        for key in sorted(keys):
+            vals = [e[key] for e in self.episodes if key in e]
+            name = {"success": "success_rate", "collided": "collision_rate"}.get(key, key)
+            self.logger.record(f"env/{name}", float(np.mean(vals)))
