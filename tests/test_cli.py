@@ -352,3 +352,29 @@ def test_version_flag_prints_the_package_version():
         [sys.executable, "-m", "wmr_gym.cli", "--version"], cwd=root, capture_output=True, text=True
     )
     assert proc.returncode == 0 and proc.stdout.strip() == f"wmr-gym {wmr_gym.__version__}"
+
+
+def test_a_missing_extra_is_named_not_a_traceback(monkeypatch, capsys):
+    import builtins
+
+    import pytest
+
+    from wmr_gym import cli
+
+    real_import = builtins.__import__
+
+    def no_yaml(name, *args, **kwargs):
+        if name == "yaml":
+            raise ModuleNotFoundError("No module named 'yaml'", name="yaml")
+        return real_import(name, *args, **kwargs)
+
+    import sys
+
+    monkeypatch.setattr(builtins, "__import__", no_yaml)
+    for mod in ("agents.train", "agents.common"):
+        monkeypatch.delitem(sys.modules, mod, raising=False)
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["train", "--help"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "wmr-gym[train]" in err and "yaml" in err

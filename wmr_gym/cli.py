@@ -20,6 +20,19 @@ COMMANDS = {
 }
 
 
+#: which extra brings a module a subcommand imports
+EXTRAS = {
+    "yaml": "train",
+    "stable_baselines3": "train",
+    "torch": "train",
+    "tqdm": "train",
+    "matplotlib": "plot",
+    "imageio": "plot",
+    "pygame": "render",
+    "toppra": "toppra",
+}
+
+
 def usage() -> str:
     lines = ["usage: wmr-gym [--version] {" + ",".join(COMMANDS) + "} [args...]", ""]
     lines += [f"  {name:10s} python -m {mod}" for name, mod in COMMANDS.items()]
@@ -43,7 +56,16 @@ def main(argv: list[str] | None = None) -> None:
             file=sys.stderr,
         )
         raise SystemExit(2)
-    module = importlib.import_module(COMMANDS[args[0]])
+    try:
+        module = importlib.import_module(COMMANDS[args[0]])
+    except ModuleNotFoundError as e:
+        extra = EXTRAS.get(e.name or "", "all")
+        print(
+            f"wmr-gym {args[0]} needs {e.name!r}, which is not installed: "
+            f'pip install "wmr-gym[{extra}]"',
+            file=sys.stderr,
+        )
+        raise SystemExit(2) from None
     try:
         module.main(args[1:])
     except KeyboardInterrupt:
