@@ -353,3 +353,94 @@ def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
     row = logged[-1]
     assert 0.0 <= row["env/success_rate"] <= 1.0 and 0.0 <= row["env/saturated_fraction"] <= 1.0
     assert "env/reward/approach" in row and "env/cost_per_step" in row
+
+
+def test_a_robot_never_touches_or_senses_another_sub_envs_walls():
+    # thesis_2 runs along one open wall: at full torque robot 0 leaves its 200 m region and
+    # drives through where sub-env 1's walls stand; it must neither collide nor see them
+    venv = make_vec("WMRWallFollow-v0", 2, sensor_noise=0.0, max_episode_steps=None)
+    venv.reset(seed=0, options={"case": "thesis_2"})
+    u = venv.unwrapped
+    ahead = u.observation_layout["sonar_front"]
+    far = 0.0
+    for _ in range(300):
+        obs, _, term, _, info = venv.step(np.ones((2, 2), dtype=np.float32))
+        assert not info["collision"].any() and not term.any()
+        assert (obs[:, ahead] == 8.0).all()  # nothing ahead: the thesis wall is beside it
+        far = max(far, info["pose"][0, 0])
+    assert far > 250.0  # robot 0 crossed sub-env 1's region (its walls at x = 200 +/- 1.1)
+
+
+def test_partial_reset_keeps_the_other_rows_goals_and_their_seeds():
+    venv = make_vec("WMRPointToPose-v0", 3)
+    _, info0 = venv.reset(seed=0)
+    goals = info0["goal"].copy()
+    _, info = venv.reset(seed=5, options={"reset_mask": np.array([True, False, False])})
+    np.testing.assert_array_equal(info["goal"][1:], goals[1:])  # not wiped by the reset entry
+    assert info["_goal"].all()
+    single = gym.make("WMRPointToPose-v0")
+    _, ref = single.reset(seed=5)
+    np.testing.assert_array_equal(info["goal"][0], ref["goal"])  # row 0 from seed 5 + 0
+    with pytest.raises(ValueError, match="first reset"):
+        make_vec("WMRPointToPose-v0", 2).reset(options={"reset_mask": np.array([True, False])})
+
+
+def test_noise_stream_is_not_sub_env_zeros_episode_stream():
+    venv = make_vec("WMRWallFollow-v0", 2)
+    venv.reset(seed=3)
+    u = venv.unwrapped
+    a = u.np_random.random(8)
+    b = np.random.default_rng(3).random(8)  # what sub-env 0's generator starts with
+    assert not np.allclose(a, b)
+
+
+def test_same_step_reset_rows_do_not_mix_two_episodes_in_info():
+    venv = make_vec("WMRWallFollow-v0", 2, autoreset_mode="SameStep")
+    venv.reset(seed=0, options=_crash_options("WMRWallFollow-v0"))
+    for _ in range(40):
+        *_, term, _, info = venv.step(np.ones((2, 2), dtype=np.float32))
+        if term.any():
+            break
+    assert term.all()
+    assert not info["_reward_terms"].any() and not info["_is_success"].any()
+    assert info["final_info"]["_reward_terms"].all()
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros((2, 1)),
+        np.zeros((1, 2)),
+        np.array([True, False]),
+        np.array([1 + 0j, 0]),
+        np.ma.masked_array([0.1, 0.2]),
+    ],
+)
+def test_one_rule_for_actions(bad):
+    env = gym.make("WMRPointToPose-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(bad)
+    env.step([0.1, 0.2])  # a list of two numbers is fine
+    env.step(np.array([1, 0]))  # and integers
+
+
+def test_undeclared_reset_options_are_errors_for_a_new_task():
+    _load_docs_task()
+    env = gym.make("WMRCorridor-v0")
+    with pytest.raises(ValueError, match="start_pose"):
+        env.reset(seed=0, options={"start_pose": (5.0, 1.0, 1.0)})
+
+
+def test_sb3_info_keys_must_be_scalar_entries():
+    pytest.importorskip("stable_baselines3")
+    from wmr_gym.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env("WMRPointToPose-v0", 2, seed=0, info_keys=("pose",))
+    venv.reset()
+    with pytest.raises(ValueError, match="pose"):
+        venv.step(np.zeros((2, 2), dtype=np.float32))
+    ok = make_sb3_vec_env("WMRPointToPose-v0", 2, seed=0, info_keys=("cost", "collision"))
+    ok.reset()
+    _, _, _, infos = ok.step(np.zeros((2, 2), dtype=np.float32))
+    assert set(infos[0]) == {"cost", "collision"} and isinstance(infos[0]["cost"], float)

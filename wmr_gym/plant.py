@@ -230,7 +230,13 @@ class BatchPlant:
         self._force_cols = (flay[pb.BodyFields.FORCE][0], flay[pb.BodyFields.TORQUE][0])
         self._set_buf = pb.Buffer()
         self._map_records()
-        space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, post_solve=self._on_contact)
+        self._wall_owner: dict[pymunk.Segment, int] = {}
+        space.on_collision(
+            ROBOT_COLLISION_TYPE,
+            WALL_COLLISION_TYPE,
+            begin=self._own_walls_only,
+            post_solve=self._on_contact,
+        )
         self.mass = np.full(self.n, params.total_mass_kg)
         self.inertia = np.full(self.n, params.yaw_inertia_kg_m2)
         # state
@@ -314,6 +320,7 @@ class BatchPlant:
         space = self.space
         for seg in self.wall_shapes[i]:
             space.remove(seg)
+            self._wall_owner.pop(seg, None)
         self.wall_shapes[i] = []
         ox, oy = self.origin[i]
         if world is not None:
@@ -335,6 +342,7 @@ class BatchPlant:
                 seg.filter = pymunk.ShapeFilter(categories=WALL_CATEGORY)
                 space.add(seg)
                 self.wall_shapes[i].append(seg)
+                self._wall_owner[seg] = i
         self.worlds[i] = world
         self.params.set(i, params)
         self.robot_params[i] = params
@@ -519,6 +527,13 @@ class BatchPlant:
             ],
             axis=-1,
         )
+
+    def _own_walls_only(self, arbiter, space, data) -> None:
+        """Chipmunk's begin callback: a robot touches only its own world's walls (a robot that
+        drove 100 m out of its region passes through another world's walls untouched)."""
+        robot_shape, wall = arbiter.shapes
+        if self._wall_owner.get(wall) != self._id_to_index.get(robot_shape.body.id):
+            arbiter.process_collision = False
 
     def _on_contact(self, arbiter, space, data) -> None:
         """Chipmunk's post-solve callback: called only for robot-wall pairs in contact."""

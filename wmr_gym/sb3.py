@@ -101,7 +101,14 @@ class SB3VecEnv(VecEnv):
         n = self.num_envs
         self._accumulate(info["final_info"] if "final_info" in info else info, dones)
         if self.info_keys:
-            cols = {k: info[k] for k in self.info_keys}
+            cols = {}
+            for k in self.info_keys:
+                if k not in info or not isinstance(info[k], np.ndarray) or info[k].ndim != 1:
+                    raise ValueError(
+                        f"SB3VecEnv: info_keys entry {k!r} is not a per-step scalar info entry "
+                        f"(scalar ones: {sorted(x for x, v in info.items() if not x.startswith('_') and isinstance(v, np.ndarray) and v.ndim == 1)})"
+                    )
+                cols[k] = info[k]
             infos: list[dict[str, Any]] = [
                 {k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
                 for i in range(n)

@@ -7,7 +7,10 @@ Rates. The plant integrates every ``physics_dt`` seconds (default 0.01 s); the a
 
 Actions. ``Box(-1, 1, (2,), float32)``: **left wheel, then right wheel**, scaled to motor torque
 ``a * torque_limit_nm`` (N m). Actions outside [-1, 1] are clipped (the Gymnasium convention for
-Box actions; ``info["action_clipped"]`` says when); NaN or infinite actions raise ``ValueError``.
+Box actions; ``info["action_clipped"]`` says when). One rule for what is accepted: an array of
+real numbers (ints or floats) of exactly shape (2,) (the vector env: (N, 2)); other shapes such
+as (1, 2), bools, complex numbers, strings, masked arrays, NaN or infinities raise
+``ValueError``.
 
 Options (keyword arguments of ``gym.make`` and ``gym.make_vec``), validated; an unknown one is a
 ``TypeError`` from Python itself, a bad value a ``ValueError`` naming it:
@@ -105,6 +108,19 @@ def observation_row(obs: Any, i: int) -> Any:
     return obs[i]
 
 
+def _real_array(value: Any, shape: tuple[int, ...], name: str, what: str) -> np.ndarray:
+    """The one rule for actions: an array of real numbers (ints or floats; not bools, complex
+    numbers, strings or masked arrays) of exactly ``shape``, as float64."""
+    if isinstance(value, np.ma.MaskedArray):
+        raise ValueError(f"{name} must be a plain array of real numbers, got a masked array")
+    a = np.asarray(value)
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {what}, got shape {a.shape}")
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must hold real numbers, got dtype {a.dtype}")
+    return a.astype(np.float64)
+
+
 def _plain(x: Any) -> Any:
     return x
 
@@ -181,9 +197,7 @@ class WMREnv(RendererOwner, gym.Env):
     def step(self, action):
         if not self._started:
             raise gym.error.ResetNeeded("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,) (left, right), got shape {a.shape}")
+        a = _real_array(action, (2,), "action", "(2,) (left, right)")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()!r}")
         sim = self.sim

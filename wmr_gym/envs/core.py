@@ -28,8 +28,9 @@ DEFAULT_RANDOMIZATION = {"mass": 0.1, "inertia": 0.1, "friction": 0.2, "wheel_ra
 DEFAULT_PHYSICS_DT = 0.01
 DEFAULT_CONTROL_DT = 0.05
 
-#: Up to this many robots, geometry queries go through pymunk; beyond, through NumPy.
-PYMUNK_QUERIES_UP_TO = 2
+#: Up to this many robots, geometry queries go through pymunk; beyond, through NumPy (whose
+#: queries see each robot's own walls only; pymunk's would see every world in the Space).
+PYMUNK_QUERIES_UP_TO = 1
 
 COMMON_OPTIONS = frozenset(
     {
@@ -300,11 +301,9 @@ class Sim:
     def check_actions(self, actions: Any) -> tuple[np.ndarray, np.ndarray]:
         """Actions (N, 2) as float64 clipped to [-1, 1], and which were clipped (N,). Non-finite
         actions raise ``ValueError``."""
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (self.n, 2):
-            raise ValueError(
-                f"actions must have shape ({self.n}, 2) (left, right per robot), got {a.shape}"
-            )
+        from .base import _real_array
+
+        a = _real_array(actions, (self.n, 2), "actions", f"({self.n}, 2) (left, right per robot)")
         if not np.all(np.isfinite(a)):
             bad = int(np.argwhere(~np.all(np.isfinite(a), axis=1))[0, 0])
             raise ValueError(f"action of robot {bad} must be finite, got {a[bad].tolist()!r}")

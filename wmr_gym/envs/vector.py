@@ -98,6 +98,21 @@ def _stack_rows(rows: dict[int, dict[str, Any]], n: int) -> dict[str, Any]:
     return out
 
 
+def _merge_rows(info: dict[str, Any], rows: dict[str, Any]) -> None:
+    """Add some sub-envs' reset entries to a vector ``info``: an entry the step already has
+    keeps its other rows (only the masked rows are written), a new one comes with its mask."""
+    for key, val in rows.items():
+        if key.startswith("_"):
+            continue
+        mask = rows[f"_{key}"]
+        have = info.get(key)
+        if isinstance(val, dict) or not isinstance(have, np.ndarray) or have.shape != val.shape:
+            info[key], info[f"_{key}"] = val, mask
+        else:
+            have[mask] = val[mask]
+            info[f"_{key}"] = info[f"_{key}"] | mask
+
+
 class WMRVectorEnv(RendererOwner, VectorEnv):
     """N robots on one task (see the module docstring). ``task``: a
     :class:`~wmr_gym.tasks.base.Task` subclass or ``"module:Class"`` (default: the subclass's
@@ -176,6 +191,7 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
         self._rngs: list[np.random.Generator] | None = None
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._prev_done = np.zeros(self.num_envs, dtype=bool)
+        self._started = np.zeros(self.num_envs, dtype=bool)
 
     # --- read-only views ------------------------------------------------------------------------
     physics_dt = property(lambda self: self.config.physics_dt)
@@ -188,17 +204,6 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ):
         n = self.num_envs
-        if isinstance(seed, (list, tuple)):
-            if len(seed) != n:
-                raise ValueError(f"reset: {len(seed)} seeds for {n} sub-envs")
-            seeds: list[int | None] = list(seed)
-            super().reset(seed=seeds[0])
-        else:
-            super().reset(seed=seed)
-            seeds = [None if seed is None else int(seed) + i for i in range(n)]
-        if seed is not None or self._rngs is None:
-            # a None seed draws fresh entropy, as gym.Env.reset(seed=None) does the first time
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
         if mask is None:
@@ -209,11 +214,40 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
                 raise ValueError(
                     f"reset option reset_mask must be a bool array of shape ({n},), got {mask!r}"
                 )
+        if not (self._started | rows).all():
+            raise ValueError(
+                "reset option reset_mask: the first reset must reset every sub-env "
+                f"(sub-envs {np.flatnonzero(~(self._started | rows)).tolist()} never were)"
+            )
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != n:
+                raise ValueError(f"reset: {len(seed)} seeds for {n} sub-envs")
+            seeds: list[int | None] = list(seed)
+            noise_seed = None if seeds[0] is None else [int(seeds[0]), n, 1]
+        else:
+            seeds = [None if seed is None else int(seed) + i for i in range(n)]
+            noise_seed = None if seed is None else [int(seed), n, 1]
+        if seed is not None or self._rngs is None:
+            # sub-env i's episodes from seed + i (a None seed draws fresh entropy, as
+            # gym.Env.reset(seed=None) does); only the sub-envs being reset are reseeded.
+            # Per-step sensor noise from its own stream, not sub-env 0's
+            super().reset(seed=None)
+            if noise_seed is not None:
+                self._np_random = np.random.Generator(
+                    np.random.PCG64(np.random.SeedSequence(noise_seed))
+                )
+                self._np_random_seed = int(noise_seed[0])
+            if self._rngs is None:
+                self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            else:
+                for i in np.flatnonzero(rows):
+                    self._rngs[i] = seeding.np_random(seeds[i])[0]
         extras = self._reset_rows(rows, opts or None)
+        self._started |= rows
         self._elapsed[rows] = 0
         self._prev_done[rows] = False
         info = self._info(None, None)
-        info.update(_stack_rows(extras, n))
+        _merge_rows(info, _stack_rows(extras, n))
         return self.task.observe(self.sim), info
 
     def _reset_rows(self, rows: np.ndarray, options: dict[str, Any] | None) -> dict[int, dict]:
@@ -274,8 +308,12 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
             info = self._info(terms, success)
         info["action_clipped"] = clipped
         info["_action_clipped"] = np.ones(self.num_envs, dtype=bool)
+        if extras and self.autoreset_mode == AutoresetMode.SAME_STEP:
+            # the reset sub-envs' step entries are in final_info; here only their new episode
+            for key in ("reward_terms", "is_success", "action_clipped"):
+                info[f"_{key}"] = info[f"_{key}"] & ~done
         if extras:
-            info.update(_stack_rows(extras, self.num_envs))
+            _merge_rows(info, _stack_rows(extras, self.num_envs))
         return self.task.observe(sim), reward, terminated, truncated, info
 
     def _info(

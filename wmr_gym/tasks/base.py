@@ -180,8 +180,9 @@ class Task(ABC):
     layout: ClassVar[ObsLayout]
     #: the weight of every reward term, by name (data: the docstring and ``info`` read it)
     REWARD_WEIGHTS: ClassVar[Mapping[str, float]]
-    #: names accepted in ``reset(options=...)``
-    reset_option_names: ClassVar[frozenset[str]] = frozenset({"case", "start_pose"})
+    #: names accepted in ``reset(options=...)``: a task declares the options it handles (any
+    #: other is an error, never silently ignored)
+    reset_option_names: ClassVar[frozenset[str]] = frozenset()
     #: the thesis's (or the task's) named starting cases, for ``reset(options={"case": ...})``
     cases: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
     #: the per-step methods also run on plain numbers (``xp = sim.xp``, ``r = sim.r``, see
