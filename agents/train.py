@@ -447,7 +447,7 @@ def _train(
     # the same wrapper chain as the training env (SB3 syncs the statistics along it)
     eval_kind = "native" if args.vec_env == "native" else "dummy"
     # several robots at once for the evaluation episodes (SB3 spreads the episodes over them)
-    n_eval = min(10, args.eval_episodes) if eval_kind == "native" else 1
+    n_eval = min(20, args.eval_episodes) if eval_kind == "native" else 1
     eval_env = make_vec_env(args.env, n_eval, args.seed + 10_000, env_kwargs, kind=eval_kind)
     if normalize:
         norm = normalize if isinstance(normalize, dict) else {}
