@@ -1,7 +1,10 @@
 """Reference paths, speed profiles and time scaling (thesis ch. 5)."""
 
+from .plans import FAMILIES, Plan, TaskBound, plan_families, retime_path, retime_plan, task_bound
 from .reference import (
     HermitePath,
+    ReversedPath,
+    SpinPath,
     PhaseTiming,
     Reference,
     ScaledTiming,
@@ -19,6 +22,15 @@ from .scaling import (
 )
 
 __all__ = [
+    "FAMILIES",
+    "Plan",
+    "TaskBound",
+    "plan_families",
+    "retime_path",
+    "retime_plan",
+    "task_bound",
+    "ReversedPath",
+    "SpinPath",
     "HermitePath",
     "PhaseTiming",
     "Reference",

@@ -32,6 +32,9 @@ __all__ = [
     "Reference",
     "reference_torques",
     "path_rates",
+    "coeff_rates",
+    "ReversedPath",
+    "SpinPath",
 ]
 
 
@@ -40,6 +43,20 @@ def path_rates(kappa: Any, dkappa_ds: Any, sd: Any, sdd: Any):
     derivative and the path speed and acceleration: ``v = s'``, ``w = kappa s'``,
     ``v' = s''``, ``w' = kappa' s'^2 + kappa s''``."""
     return sd, kappa * sd, sdd, dkappa_ds * sd * sd + kappa * sdd
+
+
+def coeff_rates(coeffs: Any, sd: Any, sdd: Any):
+    """Body rates ``(v, w, v', w')`` of a path given by its rate coefficients.
+
+    Every path here (forward or reverse Hermite, turn on the spot) maps the path speed s' and
+    acceleration s'' linearly: ``v = a_v s'``, ``w = a_w s'``, ``v' = a_v s'' + a_v' s'^2``,
+    ``w' = a_w s'' + a_w' s'^2``, with ``coeffs = (a_v, a_w, a_v', a_w')`` functions of s
+    (``rate_coeffs``). A forward path has ``(1, kappa, 0, kappa')``, a reversed one
+    ``(-1, kappa, 0, kappa')``, a turn on the spot ``(0, +/-1, 0, 0)`` (s is the angle turned).
+    """
+    av, aw, dav, daw = coeffs
+    sd2 = sd * sd
+    return av * sd, aw * sd, av * sdd + dav * sd2, aw * sdd + daw * sd2
 
 
 class HermitePath:
@@ -117,6 +134,19 @@ class HermitePath:
             raise ValueError(f"no Hermite path from {start!r} to {goal!r} without a cusp")
         return best
 
+    direction = 1  # drives forward along its tangent
+
+    @property
+    def key(self) -> tuple:
+        """What defines the path (for caching retimings of the same geometry)."""
+        return ("hermite", self.start, self.goal, self.tangent_scale)
+
+    def rate_coeffs(self, s: Any, g: dict | None = None):
+        """``(a_v, a_w, a_v', a_w')`` at arc lengths ``s`` (see :func:`coeff_rates`)."""
+        g = self.evaluate(s) if g is None else g
+        one = np.ones_like(g["kappa"])
+        return one, g["kappa"], 0.0 * one, g["dkappa_ds"]
+
     def _deriv(self, u: NDArray[np.float64], order: int) -> NDArray[np.float64]:
         c = self._c
         u = np.asarray(u, dtype=float)[..., None]
@@ -170,6 +200,78 @@ class HermitePath:
         }
 
 
+class ReversedPath:
+    """A Hermite path driven backwards: the robot's heading is the tangent's plus pi.
+
+    ``start`` and ``goal`` are robot poses; the underlying tangent path runs from
+    ``(x0, y0, th0 + pi)`` to ``(x1, y1, th1 + pi)`` (its smoothest tangent scale). The body
+    speed is ``v = -s'`` and the yaw rate ``w = kappa s'`` (the tangent turns as the heading).
+    """
+
+    direction = -1
+
+    def __init__(self, start, goal, tangent_scale: float | None = None) -> None:
+        flip = (start[0], start[1], start[2] + math.pi), (goal[0], goal[1], goal[2] + math.pi)
+        self.base = (
+            HermitePath.smoothest(*flip)
+            if tangent_scale is None
+            else HermitePath(*flip, tangent_scale=tangent_scale)
+        )
+        self.start, self.goal = tuple(map(float, start)), tuple(map(float, goal))
+        self.length = self.base.length
+
+    @property
+    def key(self) -> tuple:
+        return ("reverse", *self.base.key)
+
+    def evaluate(self, s: Any) -> dict[str, NDArray[np.float64]]:
+        g = dict(self.base.evaluate(s))
+        g["theta"] = g["theta"] - math.pi
+        return g
+
+    def rate_coeffs(self, s: Any, g: dict | None = None):
+        g = self.base.evaluate(s) if g is None else g
+        one = np.ones_like(g["kappa"])
+        return -one, g["kappa"], 0.0 * one, g["dkappa_ds"]
+
+
+class SpinPath:
+    """A turn on the spot by ``angle`` rad (either sign) at ``(x, y)`` from heading ``theta0``.
+
+    The path coordinate s is the angle turned so far (0 .. |angle|), so s' = |w|.
+    """
+
+    direction = 0
+
+    def __init__(self, x: float, y: float, theta0: float, angle: float) -> None:
+        if not (math.isfinite(angle) and abs(angle) > 0):
+            raise ValueError(f"SpinPath needs a finite, non-zero angle, got {angle!r}")
+        self.x, self.y, self.theta0, self.angle = float(x), float(y), float(theta0), float(angle)
+        self.sign = math.copysign(1.0, angle)
+        self.length = abs(self.angle)
+        self.start = (self.x, self.y, self.theta0)
+        self.goal = (self.x, self.y, self.theta0 + self.angle)
+
+    @property
+    def key(self) -> tuple:
+        return ("spin", self.length)  # the retiming depends only on the angle turned
+
+    def evaluate(self, s: Any) -> dict[str, NDArray[np.float64]]:
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        z = 0.0 * s
+        return {
+            "x": z + self.x,
+            "y": z + self.y,
+            "theta": self.theta0 + self.sign * s,
+            "kappa": z,
+            "dkappa_ds": z,
+        }
+
+    def rate_coeffs(self, s: Any, g: dict | None = None):
+        z = 0.0 * np.asarray(s, dtype=float)
+        return z, z + self.sign, z, z
+
+
 class Timing(Protocol):
     """A timing law s(t) on [0, duration]: ``sample(t) -> (s, s', s'')``."""
 
@@ -206,6 +308,7 @@ class TrapezoidTiming:
         return self.length / (self.duration - self.accel_time_s)
 
     def sample(self, t: Any):
+        t_in = t
         t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
         ta, T, vm = self.accel_time_s, self.duration, self.v_max
         a = vm / ta
@@ -218,6 +321,11 @@ class TrapezoidTiming:
         )
         sd = np.where(t < ta, a * t, np.where(t <= T - ta, vm, a * (T - t)))
         sdd = np.where(t < ta, a, np.where(t <= T - ta, 0.0, -a))
+        # at rest at and after the end (and before the start): no acceleration is fed forward
+        t_raw = np.asarray(t_in, dtype=float)
+        outside = (t_raw < 0.0) | (t_raw >= T)
+        sd = np.where(outside, 0.0, sd)
+        sdd = np.where(outside, 0.0, sdd)
         return s, sd, sdd
 
 
@@ -281,7 +389,7 @@ class PhaseTiming:
 class Reference:
     """A path and a timing: the reference trajectory, sampled at times ``t``."""
 
-    path: HermitePath
+    path: Any  # HermitePath, ReversedPath or SpinPath
     timing: Any
 
     @property
@@ -292,7 +400,7 @@ class Reference:
         """Pose (x, y, theta), v, w, v', w' (SI units) at times ``t`` (s)."""
         s, sd, sdd = self.timing.sample(t)
         g = self.path.evaluate(s)
-        v, w, vdot, wdot = path_rates(g["kappa"], g["dkappa_ds"], sd, sdd)
+        v, w, vdot, wdot = coeff_rates(self.path.rate_coeffs(s, g), sd, sdd)
         return {
             "t": np.asarray(t, dtype=float),
             "s": s,

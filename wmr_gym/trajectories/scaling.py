@@ -27,7 +27,7 @@ import numpy as np
 
 from ..dynamics import inverse_dynamics
 from ..params import RobotParams
-from .reference import PhaseTiming, Reference, ScaledTiming, path_rates, reference_torques
+from .reference import PhaseTiming, Reference, ScaledTiming, coeff_rates, reference_torques
 
 __all__ = [
     "ScalingResult",
@@ -125,13 +125,11 @@ def uniform_scaling(
     """
     t = ref.grid(check_dt)
     s, sd, sdd = ref.timing.sample(t)
-    g = ref.path.evaluate(s)
+    co = ref.path.rate_coeffs(s)
     hi_lim, lo_lim = margin * params.motor_torque_max_nm, margin * params.motor_torque_min_nm
 
     def feasible(eta: float) -> bool:
-        sol = inverse_dynamics(
-            params, *path_rates(g["kappa"], g["dkappa_ds"], eta * sd, eta**2 * sdd)
-        )
+        sol = inverse_dynamics(params, *coeff_rates(co, eta * sd, eta**2 * sdd))
         tau = np.stack([sol.tau_right, sol.tau_left])
         return bool(np.all(tau <= hi_lim) and np.all(tau >= lo_lim))
 
@@ -149,15 +147,17 @@ def uniform_scaling(
     return _result("uniform", params, ref, new, lo, check_dt)
 
 
-def _accel_bounds(params, kappa, dkappa, sd, lo_lim, hi_lim, grip=False):
+def _accel_bounds(params, coeffs, sd, lo_lim, hi_lim, grip=False, grip_fraction=1.0):
     """Admissible path accelerations [alpha, beta] at (s, s') for both motors (arrays).
 
-    With ``grip``, states whose centripetal force exceeds the tyre friction on the driven
-    wheels, ``|F1y + F2y| > mu (N1 + N2)``, are inadmissible (alpha > beta): the plant skids there.
+    ``coeffs`` are the path's rate coefficients at the points (see ``coeff_rates``). With
+    ``grip``, states whose centripetal force exceeds the tyre friction on the driven wheels,
+    ``|F1y + F2y| > grip_fraction mu (N1 + N2)``, are inadmissible (alpha > beta): the plant
+    skids there.
     """
     zero = 0.0 * np.asarray(sd, dtype=float)
-    c = inverse_dynamics(params, *path_rates(kappa, dkappa, sd, zero))  # s'' = 0
-    c1 = inverse_dynamics(params, *path_rates(kappa, dkappa, sd, zero + 1.0))  # s'' = 1
+    c = inverse_dynamics(params, *coeff_rates(coeffs, sd, zero))  # s'' = 0
+    c1 = inverse_dynamics(params, *coeff_rates(coeffs, sd, zero + 1.0))  # s'' = 1
     alpha = np.full(np.shape(c.tau_right), -np.inf)
     beta = np.full(np.shape(c.tau_right), np.inf)
     for b, a1 in ((c.tau_right, c1.tau_right), (c.tau_left, c1.tau_left)):
@@ -173,7 +173,8 @@ def _accel_bounds(params, kappa, dkappa, sd, lo_lim, hi_lim, grip=False):
         alpha = np.where(bad, np.inf, alpha)
         beta = np.where(bad, -np.inf, beta)
     if grip:
-        skid = np.abs(c.fy_right + c.fy_left) > params.tire_friction_coeff * (c.n_right + c.n_left)
+        mu = grip_fraction * params.tire_friction_coeff
+        skid = np.abs(c.fy_right + c.fy_left) > mu * (c.n_right + c.n_left)
         alpha = np.where(skid, np.inf, alpha)
         beta = np.where(skid, -np.inf, beta)
     return alpha, beta
@@ -187,6 +188,7 @@ def time_optimal_scaling(
     margin: float = 1.0,
     iterations: int = 3,
     grip: bool = False,
+    grip_fraction: float = 1.0,
 ) -> ScalingResult:
     """Time-optimal retiming along ``ref.path`` from rest to rest within ``margin`` x the limits.
 
@@ -214,12 +216,13 @@ def time_optimal_scaling(
     path = ref.path
     s = np.linspace(0.0, path.length, n_grid)
     ds = s[1] - s[0]
-    g = path.evaluate(s)
-    kap, dk = g["kappa"], g["dkappa_ds"]
+    co = tuple(np.broadcast_to(np.asarray(c, dtype=float), s.shape) for c in path.rate_coeffs(s))
     hi_lim, lo_lim = margin * params.motor_torque_max_nm, margin * params.motor_torque_min_nm
 
     def bounds(k, sd):
-        return _accel_bounds(params, kap[k], dk[k], sd, lo_lim, hi_lim, grip)
+        return _accel_bounds(
+            params, tuple(c[k] for c in co), sd, lo_lim, hi_lim, grip, grip_fraction
+        )
 
     # 1. maximum velocity curve (in s')
     lo = np.zeros(n_grid)
