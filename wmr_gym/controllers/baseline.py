@@ -33,7 +33,14 @@ import numpy as np
 
 from ..dynamics import inverse_dynamics
 from ..params import THESIS_PARAMS, RobotParams
-from ..trajectories import HermitePath, Reference, ScalingResult, TrapezoidTiming, scale_reference
+from ..trajectories import (
+    HermitePath,
+    Reference,
+    ScalingResult,
+    SpinPath,
+    TrapezoidTiming,
+    scale_reference,
+)
 
 __all__ = ["ThesisPointToPose", "KanayamaPointToPose", "PolarPointToPose", "ThesisWallFollow"]
 
@@ -258,26 +265,50 @@ class ThesisPointToPose(_Controller):
         return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
 
     def _track(self, xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w):
-        b = self.b
-        cr, sr, c, s = math.cos(thr), math.sin(thr), math.cos(th), math.sin(th)
-        # control point P and its rates, reference and estimate
-        pr = (xr + b * cr, yr + b * sr)
-        pdr = (vr * cr - b * wr * sr, vr * sr + b * wr * cr)
-        pddr = (
-            vdr * cr - b * wdr * sr - wr * (vr * sr + b * wr * cr),
-            vdr * sr + b * wdr * cr + wr * (vr * cr - b * wr * sr),
+        vdot, wdot = point_tracking_accel(
+            self.b, self.omega_n, self.zeta, (xr, yr, thr, vr, wr, vdr, wdr), (x, y, th, v, w)
         )
-        p = (x + b * c, y + b * s)
-        pd = (v * c - b * w * s, v * s + b * w * c)
-        kp, kd = self.omega_n**2, 2 * self.zeta * self.omega_n
-        ax = pddr[0] + kd * (pdr[0] - pd[0]) + kp * (pr[0] - p[0])
-        ay = pddr[1] + kd * (pdr[1] - pd[1]) + kp * (pr[1] - p[1])
-        # P'' = M(th) (v', w') + w (-v s - b w c, v c - b w s);  M = [[c, -b s], [s, b c]]
-        ax -= w * (-v * s - b * w * c)
-        ay -= w * (v * c - b * w * s)
-        vdot = c * ax + s * ay
-        wdot = (-s * ax + c * ay) / b
         return self._command(v, w, vdot, wdot)
+
+    def planned_paths(self, st) -> list:
+        """The geometric plan this episode drove (turns on the spot and the Hermite path)."""
+        out = []
+        x0, y0, th0 = st["start"]
+        if st.get("spin") is not None:
+            out.append(SpinPath(x0, y0, th0, st["spin_sign"] * st["spin"].length))
+        path = st["plan"].reference.path
+        out.append(path)
+        if st.get("spin2") is not None:
+            x1, y1, th1 = path.goal
+            out.append(SpinPath(x1, y1, th1, st["spin2_sign"] * st["spin2"].length))
+        return out
+
+
+def point_tracking_accel(b, omega_n, zeta, ref, est):
+    """(v', w') of computed torque + PD (5-8) on the control point P, ``b`` ahead of the centre
+    of mass (``b < 0``: behind it, for driving backwards), through the decoupling matrix.
+
+    ``ref`` = (x, y, theta, v, w, v', w') of the reference, ``est`` = (x, y, theta, v, w).
+    """
+    xr, yr, thr, vr, wr, vdr, wdr = ref
+    x, y, th, v, w = est
+    cr, sr, c, s = math.cos(thr), math.sin(thr), math.cos(th), math.sin(th)
+    # control point P and its rates, reference and estimate
+    pr = (xr + b * cr, yr + b * sr)
+    pdr = (vr * cr - b * wr * sr, vr * sr + b * wr * cr)
+    pddr = (
+        vdr * cr - b * wdr * sr - wr * (vr * sr + b * wr * cr),
+        vdr * sr + b * wdr * cr + wr * (vr * cr - b * wr * sr),
+    )
+    p = (x + b * c, y + b * s)
+    pd = (v * c - b * w * s, v * s + b * w * c)
+    kp, kd = omega_n**2, 2 * zeta * omega_n
+    ax = pddr[0] + kd * (pdr[0] - pd[0]) + kp * (pr[0] - p[0])
+    ay = pddr[1] + kd * (pdr[1] - pd[1]) + kp * (pr[1] - p[1])
+    # P'' = M(th) (v', w') + w (-v s - b w c, v c - b w s);  M = [[c, -b s], [s, b c]]
+    ax -= w * (-v * s - b * w * c)
+    ay -= w * (v * c - b * w * s)
+    return c * ax + s * ay, (-s * ax + c * ay) / b
 
 
 @dataclass
