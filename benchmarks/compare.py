@@ -6,9 +6,12 @@
 (also ``wmr-gym benchmark ...``). Every controller runs on every env over the same suite of
 seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
 
-* ``baseline`` - the thesis's baseline (point to pose: thesis scaling rule; wall following: the
-  sonar law); ``baseline:uniform`` and ``baseline:time_optimal`` - the other scalings;
-  ``kanayama`` - the second classical tracker (point to pose only);
+* ``baseline`` - the thesis's baseline (point to pose: Hermite path, trapezoid, its eta^2 rule
+  5-7; wall following: the sonar law); ``baseline:uniform`` - the same with the largest
+  feasible uniform eta; ``baseline:time_optimal`` - the improved baseline that tracks the
+  fastest time-optimal plan family within a torque/grip margin
+  (:class:`wmr_gym.controllers.TimeOptimalPointToPose`); ``kanayama`` - the second classical
+  tracker (point to pose only);
 * ``ppo`` - the shipped pretrained PPO policy for the env (``agents/pretrained``);
 * ``sb3:PATH`` - any saved SB3 PPO model (its ``vecnormalize.pkl`` is found beside it);
 * ``module:Class`` - your own controller class with a ``predict(obs, state=None,
@@ -16,12 +19,19 @@ seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
   ``Class.from_env(env)`` if it has that, else ``Class()``.
 
 Default: the baseline's three scalings, Kanayama and the shipped PPO policies on both envs.
-Metrics per controller and env, mean with a 95% confidence interval: success rate, time to goal
-and its ratio to the time-optimal bound of that episode's path (point to pose), final position
-and heading error, wall-distance tracking error (RMS), peak motor torque, fraction of time at the
-torque limit, energy (integral of |tau x wheel rate|), collisions. Writes ``results.json`` (a list
-of records with ``env``, ``controller`` and one key per metric), ``results.csv``, ``episodes.json``
-(every episode), ``metrics.png`` and ``trajectories_<env>.png``, and prints a markdown table.
+Metrics per controller and env: success and collision rates with Wilson score intervals; the
+others as means with t-intervals (ends clipped to the metric's physical range): time to goal,
+its ratio to the episode's **task bound** (``time_ratio_task_bound``: the fastest of the plan
+families of :mod:`wmr_gym.trajectories.plans`, each retimed time-optimally under the torque
+limit and tyre grip; ``bound_fallbacks`` counts episodes where a family could not be retimed
+and was left out) and, for planning controllers, to the time-optimal time of the plan they drove
+(``time_ratio_plan``: planning loss and tracking loss apart), final position and heading error,
+wall-distance RMS error on straight walls and through corners, peak motor torque, fraction of
+time at the torque limit, energy (integral of |tau x wheel rate|), collisions (and those at
+corners). Time metrics are over successful episodes; every mean carries its episode count
+(``<metric>_n``). Writes ``results.json`` (one record per env and controller),
+``results.csv``, ``episodes.json`` (every episode), ``metrics.png`` and
+``trajectories_<env>.png``, and prints a markdown table.
 Results are written after every controller, so a failing one leaves the others' results whole.
 """
 
@@ -41,7 +51,15 @@ from typing import Any
 import gymnasium as gym
 
 import wmr_gym
-from wmr_gym.evaluation import METRICS, BadActionError, run_episode, summarize, time_optimal_bound
+from wmr_gym.evaluation import (
+    METRICS,
+    OVER,
+    BadActionError,
+    plan_time_optimal_s,
+    run_episode,
+    summarize,
+    task_bound_for,
+)
 
 PRETRAINED = Path(__file__).resolve().parent.parent / "agents" / "pretrained"
 DEFAULT_CONTROLLERS = ("baseline", "baseline:uniform", "baseline:time_optimal", "kanayama", "ppo")
@@ -53,12 +71,23 @@ class ControllerError(RuntimeError):
 
 def build_controller(spec: str, env) -> Any | None:
     """The controller for ``spec`` on ``env``, or ``None`` if it does not apply to this env."""
-    from wmr_gym.controllers import KanayamaPointToPose, ThesisPointToPose, ThesisWallFollow
+    from wmr_gym.controllers import (
+        KanayamaPointToPose,
+        ThesisPointToPose,
+        ThesisWallFollow,
+        TimeOptimalPointToPose,
+    )
 
     env_id = env.spec.id
     p2p = env_id.startswith("WMRPointToPose")
     if spec == "baseline" or spec.startswith("baseline:"):
         scaling = spec.split(":", 1)[1] if ":" in spec else "thesis"
+        if scaling not in ("thesis", "uniform", "time_optimal"):
+            raise ControllerError(
+                f"unknown controller {spec!r}: baseline scalings are thesis, uniform, time_optimal"
+            )
+        if p2p and scaling == "time_optimal":
+            return TimeOptimalPointToPose.from_env(env)
         if p2p:
             return ThesisPointToPose.from_env(env, scaling=scaling)
         return ThesisWallFollow.from_env(env) if scaling == "thesis" else None
@@ -105,33 +134,81 @@ def write_outputs(out: Path, rows: list[dict], episodes: list[dict]) -> None:
             w.writerows(rows)
 
 
+def _num(v) -> float:
+    return math.nan if v is None else float(v)
+
+
 def markdown(rows: list[dict]) -> str:
+    """The results table: rates with their Wilson interval [low, high], other metrics as
+    mean ± t-interval half-width, ``(n)`` where a mean is over fewer episodes than the row's."""
     head = (
-        "| env | controller | success | time to goal (s) | x time-optimal | final pos (m) | "
-        "final heading (deg) | wall dist RMS (m) | peak tau (N m) | at limit | energy (kJ) | "
-        "collisions |"
+        "| env | controller | success [95% CI] | time to goal (s) | x task bound | x own plan | "
+        "final pos (m) | final heading (deg) | wall RMS straight (m) | wall RMS corners (m) | "
+        "peak tau (N m) | at limit | energy (kJ) | collisions [95% CI] |"
     )
-    lines = [head, "|" + "---|" * 12]
+    lines = [head, "|" + "---|" * 14]
 
     def f(r, key, scale=1.0, digits=2, pct=False):
-        m, ci = r[key], r[f"{key}_ci95"]
-        if m is None or (isinstance(m, float) and math.isnan(m)):
+        m = _num(r.get(key))
+        if math.isnan(m):
             return "-"
-        m, ci = m * scale, ci * scale if ci is not None and not math.isnan(ci) else math.nan
+        lo, hi, ci = (_num(r.get(f"{key}_{q}")) for q in ("low", "high", "ci95"))
+        n, total = r.get(f"{key}_n"), r.get("episodes")
+        count = f" ({n})" if n is not None and total is not None and n < total else ""
         if pct:
-            return f"{100 * m:.0f}%" + (f" ± {100 * ci:.0f}" if not math.isnan(ci) else "")
-        return f"{m:.{digits}f}" + (f" ± {ci:.{digits}f}" if not math.isnan(ci) else "")
+            band = f" [{100 * lo:.0f}, {100 * hi:.0f}]" if not math.isnan(lo) else ""
+            return f"{100 * m:.0f}%{band}"
+        m, ci = m * scale, ci * scale
+        return f"{m:.{digits}f}" + (f" ± {ci:.{digits}f}" if not math.isnan(ci) else "") + count
 
     for r in rows:
         lines.append(
             f"| {r['env']} | {r['controller']} | {f(r, 'success_rate', pct=True)} | "
-            f"{f(r, 'time_to_goal_s')} | {f(r, 'time_ratio')} | "
-            f"{f(r, 'final_position_error_m', digits=3)} | {f(r, 'final_heading_error_deg', digits=1)} | "
-            f"{f(r, 'tracking_error_rms_m', digits=3)} | {f(r, 'peak_torque_nm', digits=1)} | "
+            f"{f(r, 'time_to_goal_s')} | {f(r, 'time_ratio_task_bound')} | "
+            f"{f(r, 'time_ratio_plan')} | "
+            f"{f(r, 'final_position_error_m', digits=3)} | "
+            f"{f(r, 'final_heading_error_deg', digits=1)} | "
+            f"{f(r, 'tracking_error_rms_straight_m', digits=3)} | "
+            f"{f(r, 'tracking_error_rms_corner_m', digits=3)} | "
+            f"{f(r, 'peak_torque_nm', digits=1)} | "
             f"{f(r, 'saturated_fraction', pct=True)} | {f(r, 'energy_j', 1e-3, 1)} | "
             f"{f(r, 'collision_rate', pct=True)} |"
         )
     return "\n".join(lines)
+
+
+#: metric panels of metrics.png: (key, axis label with unit)
+PANELS = {
+    "WMRPointToPose": [
+        ("success_rate", "success rate (fraction)"),
+        ("time_ratio_task_bound", "time to goal / task bound (-)"),
+        ("final_position_error_m", "final position error (m)"),
+        ("final_heading_error_deg", "final heading error (deg)"),
+        ("peak_torque_nm", "peak motor torque (N m)"),
+        ("energy_j", "energy (J)"),
+    ],
+    "WMRWallFollow": [
+        ("success_rate", "success rate (fraction)"),
+        ("tracking_error_rms_straight_m", "wall-distance RMS, straight walls (m)"),
+        ("tracking_error_rms_corner_m", "wall-distance RMS, corners (m)"),
+        ("collision_rate", "collision rate (fraction)"),
+        ("peak_torque_nm", "peak motor torque (N m)"),
+        ("energy_j", "energy (J)"),
+    ],
+}
+
+
+def _error_bars(rows: list[dict], key: str):
+    """(means, [below, above]) from each row's interval ends; the ends are already clipped to
+    the metric's physical range, so the bars never leave it; no bar where there is no interval."""
+    import numpy as np
+
+    m = np.array([_num(r.get(key)) for r in rows])
+    lo = np.array([_num(r.get(f"{key}_low")) for r in rows])
+    hi = np.array([_num(r.get(f"{key}_high")) for r in rows])
+    below = np.where(np.isfinite(lo), m - lo, 0.0)
+    above = np.where(np.isfinite(hi), hi - m, 0.0)
+    return m, np.nan_to_num(np.stack([below, above]))
 
 
 def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
@@ -143,56 +220,90 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
 
     names = []
     envs = sorted({r["env"] for r in rows})
-    shown = [
-        ("success_rate", "success rate"),
-        ("time_ratio", "time / time-optimal"),
-        ("final_position_error_m", "final position error (m)"),
-        ("peak_torque_nm", "peak torque (N m)"),
-        ("saturated_fraction", "time at limit"),
-        ("energy_j", "energy (J)"),
-    ]
-    fig, axes = plt.subplots(
-        len(envs), len(shown), figsize=(3.2 * len(shown), 3.2 * len(envs)), squeeze=False
-    )
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    colors = {c: plt.get_cmap("tab10")(i % 10) for i, c in enumerate(ctrls)}
+    ncol = max(len(v) for v in PANELS.values())
+    fig, axes = plt.subplots(len(envs), ncol, figsize=(3.3 * ncol, 3.4 * len(envs)), squeeze=False)
     for i, env in enumerate(envs):
         sub = [r for r in rows if r["env"] == env]
-        labels = [r["controller"] for r in sub]
-        env_shown = list(shown)
-        if not env.startswith("WMRPointToPose"):  # no time-optimal bound: show the tracking
-            env_shown[1] = ("tracking_error_rms_m", "wall-distance RMS error (m)")
-            env_shown[2] = ("final_position_error_m", "final distance error (m)")
-        for j, (key, title) in enumerate(env_shown):
+        panels = PANELS["WMRPointToPose" if env.startswith("WMRPointToPose") else "WMRWallFollow"]
+        for j, (key, label) in enumerate(panels):
             ax = axes[i, j]
-            vals = np.array([np.nan if r[key] is None else r[key] for r in sub], dtype=float)
-            errs = np.array(
-                [np.nan if r[f"{key}_ci95"] is None else r[f"{key}_ci95"] for r in sub], dtype=float
-            )
+            vals, err = _error_bars(sub, key)
+            x = np.arange(len(sub))
             ax.bar(
-                range(len(sub)),
+                x,
                 np.nan_to_num(vals),
-                yerr=np.nan_to_num(errs),
+                yerr=err,
                 capsize=3,
-                color="tab:blue",
+                color=[colors[r["controller"]] for r in sub],
+                ecolor="k",
             )
-            ax.set_xticks(range(len(sub)), labels, rotation=45, ha="right", fontsize=7)
-            ax.set_title(f"{env.replace('-v0', '')}: {title}", fontsize=8)
-    fig.tight_layout()
+            for xi, v in zip(x, vals, strict=True):
+                if not np.isfinite(v):
+                    ax.text(xi, 0, "n/a", ha="center", va="bottom", fontsize=7)
+            if key == "time_ratio_task_bound":
+                ax.axhline(1.0, color="k", lw=0.8, ls="--", label="task bound")
+                ax.legend(fontsize=7, loc="upper right")
+            if key in ("success_rate", "collision_rate"):
+                ax.set_ylim(0, 1.05)
+            ax.set_xticks(x, [r["controller"] for r in sub], rotation=45, ha="right", fontsize=7)
+            ax.set_xlabel("controller", fontsize=7)
+            ax.set_ylabel(label, fontsize=7)
+            ax.set_title(env.replace("-v0", ""), fontsize=8)
+        for j in range(len(panels), ncol):
+            axes[i, j].axis("off")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[c]) for c in ctrls]
+    fig.legend(handles, ctrls, loc="lower center", ncol=min(len(ctrls), 6), fontsize=8)
+    fig.suptitle("mean over episodes; error bars: 95% intervals (Wilson for rates)", fontsize=9)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
     fig.savefig(out / "metrics.png", dpi=100)
     plt.close(fig)
     names.append("metrics.png")
-    for env, (world, per_ctrl) in trajectories.items():
-        fig, ax = plt.subplots(figsize=(6, 6))
-        for a, b in world.walls:
-            ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=3)
+    for env, (world, per_ctrl, goal) in trajectories.items():
+        fig, ax = plt.subplots(figsize=(6.5, 6))
+        pts = [np.array([(p[0], p[1]) for p in traj]) for traj in per_ctrl.values() if traj]
+        allxy = np.concatenate(pts) if pts else np.zeros((1, 2))
+        if goal is not None:
+            allxy = np.vstack([allxy, np.asarray(goal[:2])[None]])
+        pad = 1.0
+        lo, hi = allxy.min(axis=0) - pad, allxy.max(axis=0) + pad
+        span = max(hi - lo)
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * span, mid + 0.5 * span  # square frame fitted to the paths
+        for k, (a, b) in enumerate(world.walls):
+            ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=3, label="wall" if k == 0 else None)
         for name, traj in per_ctrl.items():
             xy = np.array([(p[0], p[1]) for p in traj])
-            ax.plot(xy[:, 0], xy[:, 1], lw=1.3, label=name)
+            ax.plot(xy[:, 0], xy[:, 1], lw=1.3, label=name, color=colors.get(name))
         if per_ctrl:
             first = next(iter(per_ctrl.values()))[0]
-            ax.plot(first[0], first[1], "ko", ms=5, label="start")
+            ax.plot(first[0], first[1], "ko", ms=6, label="start")
+            ax.arrow(
+                first[0],
+                first[1],
+                0.5 * np.cos(first[2]),
+                0.5 * np.sin(first[2]),
+                width=0.03,
+                color="k",
+            )
+        if goal is not None:
+            ax.plot(goal[0], goal[1], "r*", ms=14, label="goal")
+            ax.arrow(
+                goal[0],
+                goal[1],
+                0.5 * np.cos(goal[2]),
+                0.5 * np.sin(goal[2]),
+                width=0.03,
+                color="r",
+            )
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
-        ax.legend(fontsize=7)
-        ax.set_title(f"{env}: every controller on the first seed")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.legend(fontsize=7, loc="best")
+        ax.set_title(f"{env}: every controller on the first seed (true pose)", fontsize=9)
         fig.tight_layout()
         name = f"trajectories_{env}.png"
         fig.savefig(out / name, dpi=100)
@@ -247,8 +358,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     rows: list[dict] = []
     episodes: list[dict] = []
-    trajectories: dict[str, tuple[Any, dict]] = {}
-    bounds: dict[tuple[str, int], float] = {}
+    trajectories: dict[str, tuple[Any, dict, Any]] = {}
+    bounds: dict[tuple[str, int], Any] = {}
+    plan_cache: dict = {}
     t0 = time.perf_counter()
     failure = None
     for env_id in envs:
@@ -267,21 +379,32 @@ def main(argv: list[str] | None = None) -> list[dict]:
             recs = []
             try:
                 for i, seed in enumerate(seeds):
-                    bound = math.nan
+                    bound = None
                     if p2p:
                         if (env_id, seed) not in bounds:
                             _, info = env.reset(seed=seed)
-                            bounds[(env_id, seed)] = time_optimal_bound(
+                            bounds[(env_id, seed)] = task_bound_for(
                                 env.unwrapped.params, info["pose"], info["goal"]
                             )
                         bound = bounds[(env_id, seed)]
+
+                    def plan_time(paths, _env=env):
+                        return plan_time_optimal_s(_env.unwrapped.params, paths, plan_cache)
+
                     rec = run_episode(
-                        env, ctrl, seed, name=spec, record_trajectory=i == 0, time_optimal_s=bound
+                        env,
+                        ctrl,
+                        seed,
+                        name=spec,
+                        record_trajectory=i == 0,
+                        task_bound=bound,
+                        plan_time=plan_time if p2p else None,
                     )
                     if i == 0:
-                        trajectories.setdefault(env_id, (env.unwrapped.world, {}))[1][spec] = (
-                            rec.trajectory
-                        )
+                        goal = tuple(env.unwrapped.goal) if p2p else None
+                        trajectories.setdefault(env_id, (env.unwrapped.world, {}, goal))[1][
+                            spec
+                        ] = rec.trajectory
                     recs.append(rec)
                     if bar:
                         bar.update(1)
@@ -291,9 +414,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
             summary = summarize(recs)
             row = {"env": env_id, "controller": spec, "episodes": summary["episodes"]}
             for key in METRICS:
-                for suffix in ("", "_ci95"):
+                for suffix in ("", "_ci95", "_low", "_high", "_n"):
                     v = summary[key + suffix]
                     row[key + suffix] = None if isinstance(v, float) and math.isnan(v) else v
+            row["bound_fallbacks"] = summary["bound_fallbacks"]
+            ratios = [
+                r.time_ratio_task_bound for r in recs if math.isfinite(r.time_ratio_task_bound)
+            ]
+            row["time_ratio_task_bound_min"] = min(ratios) if ratios else None
             rows.append(row)
             episodes.extend(r.as_dict() for r in recs)
             write_outputs(out, rows, episodes)  # after every controller: nothing is lost
@@ -311,6 +439,20 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     print(f"machine: {platform.machine()}, Python {platform.python_version()}; {elapsed:.0f} s\n")
     print(markdown(rows))
+    print(
+        "\nx task bound: time to goal over the fastest time-optimal plan of the families "
+        "(torque limit and tyre grip, rest to rest at the exact goal pose; excludes settling, the "
+        "20 Hz control period and the success tolerance); x own plan: over the time-optimal time "
+        "of the plan the controller drove. (n): a mean over n < all episodes ("
+        + "; ".join(f"{k}: {v}" for k, v in OVER.items() if "time" in k)
+        + ")."
+    )
+    for r in rows:
+        if r["env"].startswith("WMRPointToPose"):
+            print(
+                f"{r['controller']}: bound fallbacks {r['bound_fallbacks']}, fastest episode "
+                f"{_num(r['time_ratio_task_bound_min']):.3f} x its task bound"
+            )
     print(
         f"\nfiles in {out}/: results.json, results.csv, episodes.json"
         + ("" if args.no_plots else ", metrics.png, trajectories_*.png")

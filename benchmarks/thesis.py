@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import wmr_gym  # noqa: F401
-from wmr_gym.controllers import ThesisPointToPose, ThesisWallFollow
+from wmr_gym.controllers import ThesisPointToPose, ThesisWallFollow, TimeOptimalPointToPose
 from wmr_gym.params import THESIS_PARAMS
 from wmr_gym.trajectories import (
     reference_torques,
@@ -72,9 +72,14 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
         heading_tolerance_deg=0.01,
         max_episode_steps=100_000,
     )
-    ctrl = ThesisPointToPose(
-        params=params, scaling=method, duration_s=17.0, accel_time_s=0.5, tangent_scale=1.0
-    )  # the same path as the scaling table's
+    if method == "time_optimal":
+        # the improved baseline, on the same (forward Hermite) path family: the plan retimed
+        # within its torque/grip margin, interval-averaged feed-forward, hold on pose
+        ctrl: Any = TimeOptimalPointToPose(params=params, families=("forward",))
+    else:
+        ctrl = ThesisPointToPose(
+            params=params, scaling=method, duration_s=17.0, accel_time_s=0.5, tangent_scale=1.0
+        )  # the same path as the scaling table's
     obs, info = env.reset(seed=0, options={"case": case})
     state, true, est, tau, sat = None, [info["pose"]], [info["pose_estimate"]], [], 0
     steps = 0
@@ -86,11 +91,9 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
         est.append(info["pose_estimate"])
         tau.append(info["motor_torque"])
         sat += bool(np.any(info["saturated"]))
-        if (
-            term
-            or trunc
-            or steps * env.unwrapped.control_dt >= state["plan"].travel_time_s + settle_s
-        ):
+        plan = state["plan"]
+        travel = plan.duration if method == "time_optimal" else plan.travel_time_s
+        if term or trunc or steps * env.unwrapped.control_dt >= travel + settle_s:
             break
     x, y, th = info["pose"]
     rec = {
@@ -100,6 +103,7 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
         "final_heading_error_deg": math.degrees(th - GOAL[2]),
         "peak_commanded_torque_nm": float(np.max(np.abs(tau))),
         "saturated_fraction": sat / steps,
+        "tracked_plan_s": travel,
         "skidded": False,
     }
     return rec, {
@@ -395,7 +399,16 @@ def render_markdown(p2p, fast, wf, arithmetic, figs, machine, elapsed) -> str:
         "down. Speeding up, viscous friction grows only by eta, so the thesis's eta^2 rule "
         "stays under the limit (conservative); slowing down it overshoots (next table). "
         "'time_optimal' is the phase-plane retiming under the torque limit *and* the tyres' "
-        "lateral grip (without the grip constraint the plant would skid on the curve). "
+        "lateral grip (without the grip constraint the plant would skid on the curve); its "
+        "row is tracked by the improved baseline (`baseline:time_optimal`: the same forward "
+        "path retimed within its torque/grip margin, "
+        + ", ".join(
+            f"{r['tracked_plan_s']:.2f} s at {r['load_kg']:.0f} kg"
+            for r in p2p
+            if r["method"] == "time_optimal"
+        )
+        + "; interval-averaged feed-forward and a final hold on position and heading), the "
+        "thesis's rows by its own method. "
         "Final errors are measured 3 s after the reference ends, with noise and randomisation "
         "off (encoders still quantised, 2048 counts/rev); the last column repeats the run "
         "(seed 0) in a plant the controller's model does not match: the env's default domain "

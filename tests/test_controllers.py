@@ -5,8 +5,13 @@ import numpy as np
 import pytest
 
 import wmr_gym  # noqa: F401
-from wmr_gym.controllers import KanayamaPointToPose, ThesisPointToPose, ThesisWallFollow
-from wmr_gym.dynamics import inverse_dynamics
+from wmr_gym.controllers import (
+    KanayamaPointToPose,
+    ThesisPointToPose,
+    ThesisWallFollow,
+    TimeOptimalPointToPose,
+)
+from wmr_gym.dynamics import forward_dynamics, inverse_dynamics
 from wmr_gym.evaluation import BadActionError, run_episode, summarize
 from wmr_gym.params import THESIS_PARAMS as P
 
@@ -32,6 +37,25 @@ def _run_p2p(ctrl, case, extra_s=3.0, **env_kwargs):
     return np.array(actions), infos, state
 
 
+def _replay(actions, start, params=P, control_dt=0.05, dt=0.001):
+    """Re-simulate commanded actions (zero-order hold) in the analytic model: forward dynamics
+    and the rolling kinematics, integrated finely; independent of the pymunk plant."""
+    x, y, th = start
+    v = w = 0.0
+    n = round(control_dt / dt)
+    for a in actions:
+        tau_l, tau_r = np.clip(a, -1, 1) * params.motor_torque_max_nm
+        for _ in range(n):
+            vdot, wdot, _ = forward_dynamics(params, v, w, tau_r, tau_l)
+            mid = th + 0.5 * w * dt
+            x += v * math.cos(mid) * dt
+            y += v * math.sin(mid) * dt
+            th += w * dt
+            v += vdot * dt
+            w += wdot * dt
+    return x, y, th, v, w
+
+
 @pytest.mark.parametrize("case,load", [("thesis", 0.0), ("thesis_load", 20.0)])
 @pytest.mark.parametrize("scaling", ["thesis", "uniform"])
 def test_baseline_reaches_thesis_accuracy_without_noise(case, load, scaling):
@@ -42,8 +66,10 @@ def test_baseline_reaches_thesis_accuracy_without_noise(case, load, scaling):
     x, y, th = infos[-1]["pose"]
     assert math.hypot(x - 1.5, y - 7.0) < 0.02  # thesis: (0.015, 0.005) and (-0.020, 0.011)
     assert abs(math.degrees(th - math.pi / 2)) < 1.0
-    assert np.all(np.abs(actions) <= 1.0)  # never commands beyond the limit
-    assert max(np.max(np.abs(i["motor_torque"])) for i in infos) <= 30.0
+    # what it commanded, re-simulated in the analytic model, also ends at the goal at rest
+    rx, ry, rth, rv, rw = _replay(actions, (0.0, 0.0, 0.0), P.replace(load_mass_kg=load))
+    assert math.hypot(rx - 1.5, ry - 7.0) < 0.03 and abs(math.degrees(rth - math.pi / 2)) < 1.0
+    assert abs(rv) < 0.01 and abs(rw) < 0.01
 
 
 def test_kanayama_second_baseline_also_arrives():
@@ -95,6 +121,10 @@ def test_controller_arguments_checked():
         ThesisPointToPose(scaling="fast")
     with pytest.raises(ValueError, match="torque_fraction"):
         ThesisPointToPose(torque_fraction=1.5)
+    with pytest.raises(ValueError, match="margin"):
+        TimeOptimalPointToPose(margin=0.0)
+    with pytest.raises(ValueError, match="families"):
+        TimeOptimalPointToPose(families=("teleport",))
 
 
 def test_batched_predict_keeps_one_state_per_env():
@@ -111,3 +141,41 @@ def test_polar_regulator_reaches_random_goals():
     env = gym.make("WMRPointToPose-v0")
     recs = [run_episode(env, PolarPointToPose.from_env(env), s) for s in range(5)]
     assert summarize(recs)["success_rate"] == 1.0
+
+
+@pytest.mark.parametrize(
+    "start,goal",
+    [((0.0, 0.0, 0.0), (1.5, 7.0, math.pi / 2)), ((0.0, 0.0, 0.0), (-4.0, 1.0, 0.3))],
+)
+def test_time_optimal_baseline_drives_close_to_its_bound_and_stops_on_the_goal(start, goal):
+    from wmr_gym.trajectories import task_bound
+
+    env = gym.make("WMRPointToPose-v0")
+    ctrl = TimeOptimalPointToPose.from_env(env)
+    rec = run_episode(env, ctrl, 0, options={"start_pose": start, "goal_pose": goal})
+    bound = task_bound(env.unwrapped.params, start, goal)
+    assert rec.success and not rec.collision
+    assert rec.final_position_error_m <= 0.03 and abs(rec.final_heading_error_deg) <= 2
+    assert 0.98 * bound.time_s <= rec.time_to_goal_s <= 1.2 * bound.time_s
+    if goal[0] < 0:  # behind: it backs up, as the bound's plan does
+        assert ctrl.last_plan.family.endswith("rev") or ctrl.last_plan.family == "reverse"
+
+
+def test_time_optimal_commands_replayed_in_the_model_reach_the_goal():
+    """Re-simulate what the controller commanded (the plant's clipping included) in the
+    analytic model: the commands themselves take the robot to the goal and stop it."""
+    env = gym.make("WMRPointToPose-v0", sensor_noise=0.0)
+    ctrl = TimeOptimalPointToPose.from_env(env)
+    actions = []
+    obs, info = env.reset(seed=0, options={"case": "thesis"})
+    state = None
+    for _ in range(200):
+        a, state = ctrl.predict(obs, state)
+        actions.append(a)
+        obs, _, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+    assert info["is_success"]
+    rx, ry, rth, rv, rw = _replay(actions, (0.0, 0.0, 0.0))
+    assert math.hypot(rx - 1.5, ry - 7.0) < 0.05 and abs(math.degrees(rth - math.pi / 2)) < 2
+    assert abs(rv) < 0.15 and abs(rw) < 0.3

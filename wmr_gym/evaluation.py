@@ -13,7 +13,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["EpisodeRecord", "run_episode", "summarize", "time_optimal_bound", "BadActionError"]
+__all__ = [
+    "EpisodeRecord",
+    "run_episode",
+    "summarize",
+    "task_bound_for",
+    "plan_time_optimal_s",
+    "wilson_interval",
+    "corner_zone",
+    "BadActionError",
+]
 
 
 class BadActionError(ValueError):
@@ -31,15 +40,22 @@ class EpisodeRecord:
     steps: int
     time_s: float
     time_to_goal_s: float  # nan unless successful
-    time_optimal_s: float  # point to pose: the time-optimal bound for this episode's path
-    time_ratio: float  # time_to_goal / time_optimal (nan unless both are known)
+    task_bound_s: float  # point to pose: fastest time-optimal plan over the families (nan: n/a)
+    task_bound_family: str  # the family that gave it ("" where n/a)
+    bound_fallback: bool  # a family's retiming failed even refined and was left out of the bound
+    time_ratio_task_bound: float  # time_to_goal / task_bound (nan unless successful)
+    plan_time_optimal_s: float  # time-optimal time of the plan the controller drove (planners)
+    time_ratio_plan: float  # time_to_goal / plan_time_optimal (nan unless both are known)
     final_position_error_m: float
     final_heading_error_deg: float
-    tracking_error_rms_m: float  # wall following: RMS wall-distance error; nan otherwise
+    tracking_error_rms_m: float  # wall following: RMS wall-distance error, all steps
+    tracking_error_rms_straight_m: float  # ... on straight walls, after first reaching the line
+    tracking_error_rms_corner_m: float  # ... within CORNER_ZONE_M of a reference-line corner
     peak_torque_nm: float
     saturated_fraction: float
     energy_j: float
     collision: bool
+    collision_at_corner: bool  # wall following: the collision was within the corner zone
     trajectory: list[tuple[float, ...]] = field(default_factory=list, repr=False)
 
     def as_dict(self, with_trajectory: bool = False) -> dict[str, Any]:
@@ -49,18 +65,71 @@ class EpisodeRecord:
         return d
 
 
-def time_optimal_bound(params, start, goal) -> float:
-    """Time-optimal travel time (s) along the (smoothest) Hermite path from ``start`` to
-    ``goal`` that the baselines plan, rest to rest, within the torque limit and the tyres' grip
-    (the plant skids beyond it); nan where the grid cannot resolve the path."""
-    from .trajectories import HermitePath, Reference, TrapezoidTiming, time_optimal_scaling
+def task_bound_for(params, start, goal):
+    """The task bound of a point-to-pose episode (:func:`wmr_gym.trajectories.task_bound`):
+    the fastest of the plan families, each retimed time-optimally within the torque limits and
+    the tyres' grip, rest to rest at the goal pose. Never NaN: failed families are counted in
+    ``fallback``/``failed`` on the result."""
+    from .trajectories import task_bound
 
-    path = HermitePath.smoothest(tuple(start), tuple(goal))
-    ref = Reference(path, TrapezoidTiming(path.length, 10.0, 0.5))
-    try:
-        return time_optimal_scaling(params, ref, n_grid=300, grip=True).travel_time_s
-    except ValueError:  # a path the phase-plane grid cannot resolve: no bound for it
-        return math.nan
+    return task_bound(params, tuple(map(float, start)), tuple(map(float, goal)), grip=True)
+
+
+def plan_time_optimal_s(params, paths, cache: dict | None = None) -> tuple[float, bool]:
+    """Time-optimal time (s) of a plan given as its paths (each from rest to rest, torque
+    limits and grip): ``(time, fell_back)``; nan and True if a path cannot be retimed."""
+    from .trajectories import retime_path
+
+    total, failed = 0.0, False
+    for p in paths:
+        key = (p.key, id(params))
+        if cache is not None and key in cache:
+            t = cache[key]
+        else:
+            res, _ = retime_path(params, p, grip=True)
+            t = res.travel_time_s if res is not None else math.nan
+            if cache is not None:
+                cache[key] = t
+        if not math.isfinite(t):
+            failed = True
+        total += t
+    return total, failed
+
+
+#: wall following: steps within this distance of a reference-line corner count as "corner"
+CORNER_ZONE_M = 2.5
+#: wall following: "straight" steps start once the robot has first come this close to the line
+ACQUIRED_M = 0.05
+
+
+def corner_zone(world, reference_m: float, zone_m: float = CORNER_ZONE_M):
+    """The reference line's corners (the followed wall moved in by the reference distance, as
+    the env measures against it) and a test ``near(x, y) -> bool`` for the corner zone."""
+    from .world import offset_polyline
+
+    if not world.follow_path:
+        return [], lambda x, y: False
+    line = offset_polyline(
+        world.follow_path, world.follow_closed, reference_m + 0.5 * world.wall_thickness_m
+    )
+    pts = np.asarray(line, dtype=float)
+    n = len(pts)
+    corners = []
+    for k in range(n):
+        if not world.follow_closed and k in (0, n - 1):
+            continue
+        a, b, c = pts[(k - 1) % n], pts[k], pts[(k + 1) % n]
+        u, w = b - a, c - b
+        if abs(u[0] * w[1] - u[1] * w[0]) > 1e-9 * np.linalg.norm(u) * np.linalg.norm(w):
+            corners.append(b)
+    cs = np.asarray(corners, dtype=float).reshape(-1, 2)
+
+    def near(x: float, y: float) -> bool:
+        if not len(cs):
+            return False
+        return bool(np.min(np.hypot(cs[:, 0] - x, cs[:, 1] - y)) < zone_m)
+
+    return corners, near
 
 
 def run_episode(
@@ -71,16 +140,27 @@ def run_episode(
     name: str = "controller",
     options: dict[str, Any] | None = None,
     record_trajectory: bool = False,
-    time_optimal_s: float = math.nan,
+    task_bound=None,
+    plan_time=None,
     deterministic: bool = True,
 ) -> EpisodeRecord:
-    """One seeded episode of ``controller`` on ``env`` (a ``gym.make`` env with a time limit)."""
+    """One seeded episode of ``controller`` on ``env`` (a ``gym.make`` env with a time limit).
+
+    ``task_bound`` (a :class:`~wmr_gym.trajectories.TaskBound` for this seed's start and goal)
+    gives ``time_ratio_task_bound``; ``plan_time(paths) -> (s, fell_back)`` times the plan a
+    planning controller drove (one with ``planned_paths(state)``) for ``time_ratio_plan``.
+    """
     obs, info = env.reset(seed=seed, options=options)
     state, start = None, True
     u = env.unwrapped
     traj = [tuple(map(float, info["pose"]))] if record_trajectory else []
-    steps, peak, sat, dist_sq, n_dist = 0, 0.0, 0, 0.0, 0
-    collision = False
+    steps, peak, sat = 0, 0.0, 0
+    sq = {"all": [0.0, 0], "straight": [0.0, 0], "corner": [0.0, 0]}
+    acquired = False
+    near = None
+    if "reference_distance_m" in info and getattr(u, "world", None) is not None:
+        near = corner_zone(u.world, float(info["reference_distance_m"]))[1]
+    collision = collision_at_corner = False
     while True:
         action, state = controller.predict(
             obs, state=state, episode_start=np.array([start]), deterministic=deterministic
@@ -96,10 +176,22 @@ def run_episode(
         steps += 1
         peak = max(peak, float(np.max(np.abs(info["motor_torque"]))))
         sat += bool(np.any(info["saturated"]))
+        at_corner = near is not None and near(float(info["pose"][0]), float(info["pose"][1]))
+        if info["collision"] and not collision:
+            collision_at_corner = at_corner
         collision = collision or bool(info["collision"])
         if "distance_error_m" in info:
-            dist_sq += info["distance_error_m"] ** 2
-            n_dist += 1
+            e2 = float(info["distance_error_m"]) ** 2
+            sq["all"][0] += e2
+            sq["all"][1] += 1
+            if at_corner:
+                sq["corner"][0] += e2
+                sq["corner"][1] += 1
+            else:
+                acquired = acquired or e2 < ACQUIRED_M**2
+                if acquired:
+                    sq["straight"][0] += e2
+                    sq["straight"][1] += 1
         if record_trajectory:
             traj.append(tuple(map(float, info["pose"])))
         if terminated or truncated:
@@ -114,6 +206,16 @@ def run_episode(
             info.get("heading_error_rad", math.nan),
         )
     ttg = t if success else math.nan
+    tb = task_bound.time_s if task_bound is not None else math.nan
+    plan_t = math.nan
+    paths_of = getattr(controller, "planned_paths", None)
+    if plan_time is not None and callable(paths_of) and isinstance(state, dict):
+        plan_t = plan_time(paths_of(state))[0]
+
+    def rms(k):
+        total, n = sq[k]
+        return math.sqrt(total / n) if n else math.nan
+
     return EpisodeRecord(
         env=env.spec.id if env.spec else type(u).__name__,
         controller=name,
@@ -122,15 +224,22 @@ def run_episode(
         steps=steps,
         time_s=t,
         time_to_goal_s=ttg,
-        time_optimal_s=time_optimal_s,
-        time_ratio=ttg / time_optimal_s if success and time_optimal_s > 0 else math.nan,
+        task_bound_s=tb,
+        task_bound_family=task_bound.family if task_bound is not None else "",
+        bound_fallback=bool(task_bound.fallback) if task_bound is not None else False,
+        time_ratio_task_bound=ttg / tb if success and tb > 0 else math.nan,
+        plan_time_optimal_s=plan_t,
+        time_ratio_plan=ttg / plan_t if success and plan_t > 0 else math.nan,
         final_position_error_m=float(pos_err),
         final_heading_error_deg=math.degrees(float(head_err)),
-        tracking_error_rms_m=math.sqrt(dist_sq / n_dist) if n_dist else math.nan,
+        tracking_error_rms_m=rms("all"),
+        tracking_error_rms_straight_m=rms("straight"),
+        tracking_error_rms_corner_m=rms("corner"),
         peak_torque_nm=peak,
         saturated_fraction=sat / steps,
         energy_j=float(info["energy_j"]),
         collision=collision,
+        collision_at_corner=collision_at_corner,
         trajectory=traj,
     )
 
@@ -138,15 +247,40 @@ def run_episode(
 METRICS = (
     "success_rate",
     "time_to_goal_s",
-    "time_ratio",
+    "task_bound_s",
+    "time_ratio_task_bound",
+    "time_ratio_plan",
     "final_position_error_m",
     "final_heading_error_deg",
     "tracking_error_rms_m",
+    "tracking_error_rms_straight_m",
+    "tracking_error_rms_corner_m",
     "peak_torque_nm",
     "saturated_fraction",
     "energy_j",
     "collision_rate",
+    "corner_collision_rate",
 )
+
+#: rates (Wilson score intervals) and every metric's physical range (interval ends clipped to it)
+RATES = ("success_rate", "collision_rate", "corner_collision_rate")
+PHYSICAL_RANGE = {
+    "success_rate": (0.0, 1.0),
+    "collision_rate": (0.0, 1.0),
+    "corner_collision_rate": (0.0, 1.0),
+    "saturated_fraction": (0.0, 1.0),
+}  # every other metric: [0, inf)
+
+#: which episodes each mean is over (the rest are counted in ``<metric>_excluded``)
+OVER = {
+    "time_to_goal_s": "successful episodes",
+    "time_ratio_task_bound": "successful episodes",
+    "time_ratio_plan": "successful episodes of planning controllers",
+    "tracking_error_rms_m": "wall-following episodes",
+    "tracking_error_rms_straight_m": "wall-following episodes with straight-wall steps",
+    "tracking_error_rms_corner_m": "wall-following episodes with corner steps",
+    "task_bound_s": "point-to-pose episodes",
+}
 
 
 # two-sided 95% quantiles of Student's t for 1..30 degrees of freedom
@@ -184,6 +318,18 @@ _T975 = (
 )
 
 
+def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval (95% by default) of a binomial proportion k / n; (nan, nan) if
+    n = 0. Unlike the normal approximation it stays inside [0, 1] and is not empty at 0 or n."""
+    if n <= 0:
+        return math.nan, math.nan
+    p = k / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def _mean_ci(values: list[float]) -> tuple[float, float, int]:
     """Mean and the half-width of its 95% confidence interval (t distribution), over finite values."""
     x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
@@ -198,22 +344,44 @@ def _mean_ci(values: list[float]) -> tuple[float, float, int]:
 
 
 def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
-    """Mean and 95% CI of every metric over episodes (``success_rate`` and ``collision_rate``
-    as fractions; time metrics over successful episodes only)."""
+    """Mean and 95% interval of every metric over episodes.
+
+    Rates (``success_rate``, ``collision_rate``, ``corner_collision_rate``) are fractions with
+    Wilson score intervals; other metrics have t-intervals. ``<m>_low`` / ``<m>_high`` are the
+    interval's ends, clipped to the metric's physical range; ``<m>_ci95`` the larger distance
+    from the mean to an end (a half-width for the t-interval). ``<m>_n`` counts the episodes in
+    the mean, ``<m>_excluded`` the others (time metrics are over successful episodes: see
+    :data:`OVER`); none is dropped unreported. ``bound_fallbacks`` counts episodes whose task
+    bound left a failed family out.
+    """
     out: dict[str, Any] = {"episodes": len(records)}
-    cols = {
-        "success_rate": [float(r.success) for r in records],
-        "collision_rate": [float(r.collision) for r in records],
-    }
+    n_all = len(records)
     for key in METRICS:
-        if key in cols:
-            vals = cols[key]
+        lo_phys, hi_phys = PHYSICAL_RANGE.get(key, (0.0, math.inf))
+        if key in RATES:
+            flag = {
+                "success_rate": lambda r: r.success,
+                "collision_rate": lambda r: r.collision,
+                "corner_collision_rate": lambda r: r.collision_at_corner,
+            }[key]
+            k = sum(bool(flag(r)) for r in records)
+            m = k / n_all if n_all else math.nan
+            low, high = wilson_interval(k, n_all)
+            n = n_all
         else:
             vals = [getattr(r, key) for r in records]
             if key in ("final_position_error_m", "final_heading_error_deg"):
                 vals = [abs(v) for v in vals]
-        m, ci, n = _mean_ci(vals)
+            m, half, n = _mean_ci(vals)
+            low, high = (m - half, m + half) if math.isfinite(half) else (math.nan, math.nan)
+            if math.isfinite(low):
+                low, high = max(low, lo_phys), min(high, hi_phys)
+        ci = max(m - low, high - m) if math.isfinite(low) else math.nan
         out[key] = m
         out[f"{key}_ci95"] = ci
+        out[f"{key}_low"] = low
+        out[f"{key}_high"] = high
         out[f"{key}_n"] = n
+        out[f"{key}_excluded"] = n_all - n
+    out["bound_fallbacks"] = sum(bool(r.bound_fallback) for r in records)
     return out

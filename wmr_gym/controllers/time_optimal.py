@@ -23,7 +23,7 @@ import numpy as np
 
 from ..dynamics import inverse_dynamics
 from ..params import THESIS_PARAMS, RobotParams
-from ..trajectories import FAMILIES, Plan, ReversedPath, task_bound
+from ..trajectories import FAMILIES, Plan, ReversedPath, SpinPath, task_bound
 from .baseline import _Controller, point_tracking_accel
 
 __all__ = ["TimeOptimalPointToPose", "DEFAULT_MARGIN"]
@@ -39,7 +39,9 @@ class TimeOptimalPointToPose(_Controller):
     Parameters: ``params`` (robot model), ``control_dt`` (s), ``margin`` in (0, 1] (torque and
     grip fraction for the plan), ``families`` to plan over, ``omega_n`` (rad/s) and ``zeta`` of
     the PD law on the control point, ``offset_m`` its distance from the centre of mass
-    (default l_b), ``hold_omega_n`` (rad/s) of the final hold, ``torque_limit_nm`` the action
+    (default l_b), ``spin_omega_n`` (rad/s) of the heading PD while turning on the spot,
+    ``hold_omega_n`` (rad/s) of the final hold, ``pose_delay_s`` how far the dead-reckoned
+    pose lags the motion (half the plant's physics step, set by ``from_env``), ``torque_limit_nm`` the action
     scale.
     """
 
@@ -51,6 +53,8 @@ class TimeOptimalPointToPose(_Controller):
     zeta: float = 1.0
     offset_m: float | None = None
     hold_omega_n: float = 4.0
+    spin_omega_n: float = 6.0
+    pose_delay_s: float = 0.005
     torque_limit_nm: float | None = None
     last_plan: Plan | None = field(default=None, repr=False)
 
@@ -67,9 +71,30 @@ class TimeOptimalPointToPose(_Controller):
 
     _n_avg = 5  # samples of the reference torque averaged over a control interval
 
+    @classmethod
+    def from_env(cls, env, **kwargs):
+        """As every controller, plus the pose lag of the env's physics step."""
+        kwargs.setdefault("pose_delay_s", 0.5 * float(env.unwrapped.physics_dt))
+        return super().from_env(env, **kwargs)
+
     def _torque(self, v, w, vdot, wdot) -> np.ndarray:
         sol = inverse_dynamics(self.params, float(v), float(w), float(vdot), float(wdot))
         return np.array([sol.tau_left, sol.tau_right], dtype=np.float64)
+
+    def _allocate(self, u: np.ndarray, yaw_first: bool) -> np.ndarray:
+        """Torques (left, right; N m) to actions within the limit. Where they exceed it, the
+        turning (differential) part is kept first when turning on the spot, else both parts
+        are scaled back together (the direction of the command kept)."""
+        lim = float(self.torque_limit_nm)  # type: ignore[arg-type]  # set in __post_init__
+        a = u / lim
+        peak = float(np.max(np.abs(a)))
+        if peak <= 1.0:
+            return a
+        if yaw_first:
+            d = float(np.clip(0.5 * (a[1] - a[0]), -1.0, 1.0))
+            c = float(np.clip(0.5 * (a[1] + a[0]), -(1 - abs(d)), 1 - abs(d)))
+            return np.array([c - d, c + d])
+        return a / peak
 
     def plan(self, start, goal) -> Plan:
         """The fastest family's plan within the margin (torque and grip)."""
@@ -107,8 +132,24 @@ class TimeOptimalPointToPose(_Controller):
             # them forward by the reference's own change over that half period
             lag, _ = plan.sample(max(t0 - 0.5 * self.control_dt, 0.0))
             v, w = v + ref[3] - lag[3], w + ref[4] - lag[4]
-            b = -self.b if isinstance(plan.paths[k], ReversedPath) else self.b
-            vdot, wdot = point_tracking_accel(b, self.omega_n, self.zeta, ref, (x, y, th, v, w))
+            path = plan.paths[k]
+            # the pose lags the motion by pose_delay_s (the plant moves, and the encoders count,
+            # with each physics step's previous velocity): compare it with the reference as
+            # it was that long ago, or the feedback pushes harder the faster the robot goes
+            old, _ = plan.sample(max(t0 - self.pose_delay_s, 0.0))
+            ref = (*old[:3], *ref[3:])
+            if isinstance(path, SpinPath):
+                # turning on the spot: heading PD (and the position along the heading held);
+                # the control point, swinging round at b w, would couple the two
+                xr, yr, thr, vr, wr, vdr, wdr = ref
+                wn = self.spin_omega_n
+                ex = math.cos(th) * (xr - x) + math.sin(th) * (yr - y)
+                eth = (thr - th + math.pi) % (2 * math.pi) - math.pi
+                vdot = vdr + 2 * wn * (vr - v) + wn * wn * ex
+                wdot = wdr + 2 * wn * (wr - w) + wn * wn * eth
+            else:
+                b = -self.b if isinstance(path, ReversedPath) else self.b
+                vdot, wdot = point_tracking_accel(b, self.omega_n, self.zeta, ref, (x, y, th, v, w))
             # feed-forward: the reference's torque averaged over the coming interval (the torque
             # is held for it, so a bang-bang switch inside it is fed forward in proportion),
             # plus the feedback's change of torque at the estimated state
@@ -118,7 +159,8 @@ class TimeOptimalPointToPose(_Controller):
                 ff += self._torque(*r[3:])
             ff /= self._n_avg
             u = ff + self._torque(v, w, vdot, wdot) - self._torque(*ref[3:])
-            return np.clip(u / float(self.torque_limit_nm), -1.0, 1.0)
+            return self._allocate(u, yaw_first=isinstance(path, SpinPath))
+        wn = self.hold_omega_n
         # hold: position error along the heading and the heading error, both to zero
         gx, gy, gth = st["goal"]
         ref, _ = plan.sample(plan.duration)

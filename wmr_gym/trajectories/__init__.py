@@ -3,11 +3,11 @@
 from .plans import FAMILIES, Plan, TaskBound, plan_families, retime_path, retime_plan, task_bound
 from .reference import (
     HermitePath,
-    ReversedPath,
-    SpinPath,
     PhaseTiming,
     Reference,
+    ReversedPath,
     ScaledTiming,
+    SpinPath,
     TrapezoidTiming,
     reference_torques,
 )
