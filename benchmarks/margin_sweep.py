@@ -9,8 +9,9 @@ nominal env and with domain randomisation (mass, inertia, friction, wheel radii:
 differs from the model the plan was made with, which is what the margin is for). Per margin
 and condition it prints the success rate, the *strict* success rate (success with a final error
 <= 3 cm and 2 deg), and the mean time over the episode's task bound (computed with the env's
-drawn parameters). The chosen margin is the largest (fastest) whose strict success rate is
->= 95% in both conditions; :data:`wmr_gym.controllers.time_optimal.DEFAULT_MARGIN` holds it.
+drawn parameters). The chosen margin (:func:`choose`) is the largest (fastest) whose strict
+success rate is >= 95% on the nominal env and whose success rate is >= 95% randomised;
+:data:`wmr_gym.controllers.time_optimal.DEFAULT_MARGIN` holds it.
 """
 
 from __future__ import annotations
@@ -37,6 +38,26 @@ def strict(rec) -> bool:
     return bool(
         rec.success and rec.final_position_error_m <= 0.03 and abs(rec.final_heading_error_deg) <= 2
     )
+
+
+RULE = "largest margin with strict success >= 95% nominal and success >= 95% randomized"
+
+
+def choose(rows: list[dict]) -> float | None:
+    """The chosen margin: the largest (fastest) whose strict success rate is >= 95% on the
+    nominal env and whose success rate is >= 95% with domain randomisation. (Randomised, the
+    final error is dominated by dead reckoning, which cannot see the wheel-radius draw: a few
+    cm over a few m whatever the margin, so the strict rate does not measure the margin there.)
+    """
+    ok = []
+    for m in sorted({r["margin"] for r in rows}):
+        nom = [r for r in rows if r["margin"] == m and r["condition"] == "nominal"]
+        rnd = [r for r in rows if r["margin"] == m and r["condition"] == "randomized"]
+        if all(r["strict_success_rate"] >= 0.95 for r in nom) and all(
+            r["success_rate"] >= 0.95 for r in rnd
+        ):
+            ok.append(m)
+    return max(ok) if ok else None
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -90,19 +111,15 @@ def main(argv: list[str] | None = None) -> dict:
                 flush=True,
             )
         env.close()
-    ok = [
-        m
-        for m in args.margins
-        if all(r["strict_success_rate"] >= 0.95 for r in rows if r["margin"] == m)
-    ]
-    chosen = max(ok) if ok else None
+    chosen = choose(rows)
     elapsed = time.perf_counter() - t0
     print(
-        f"\nchosen margin: {chosen} (largest with strict success >= 95% in both conditions); "
+        f"\nchosen margin: {chosen} ({RULE}); "
         f"seeds {seeds[0]}..{seeds[-1]}; {platform.machine()}, Python "
         f"{platform.python_version()}; {elapsed:.0f} s"
     )
-    out = {"seeds": seeds, "rows": rows, "chosen_margin": chosen, "elapsed_s": elapsed}
+    out = {"seeds": seeds, "rows": rows, "chosen_margin": chosen, "rule": RULE}
+    out["elapsed_s"] = elapsed
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(out, indent=2))

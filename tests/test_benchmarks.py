@@ -4,6 +4,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 from benchmarks import step_rate, thesis
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,8 +53,40 @@ def test_thesis_benchmark_writes_table_figures_and_json(tmp_path):
         "wall_follow_paths.png",
     ):
         assert (out / f).stat().st_size > 0
-    assert "35.84" in (out / "thesis.md").read_text()
     assert res["point_to_pose"] == p2p
+    # the reported scalings, re-checked independently: scale the reconstructed reference by the
+    # reported eta and evaluate the inverse dynamics on a fine grid here
+    from wmr_gym.dynamics import inverse_dynamics
+    from wmr_gym.params import THESIS_PARAMS
+    from wmr_gym.trajectories import thesis_reference
+
+    ref = thesis_reference(duration_s=17.0, accel_time_s=0.5)
+    t = np.linspace(0.0, ref.duration, 8001)
+    r = ref.sample(t)
+
+    def peak(eta, load):
+        sol = inverse_dynamics(
+            THESIS_PARAMS.replace(load_mass_kg=load),
+            eta * r["v"],
+            eta * r["w"],
+            eta**2 * r["vdot"],
+            eta**2 * r["wdot"],
+        )
+        return float(np.max(np.abs([sol.tau_right, sol.tau_left])))
+
+    for row in p2p:
+        assert row["peak_torque_unscaled_nm"] == pytest.approx(peak(1.0, row["load_kg"]), rel=1e-3)
+        if row["method"] in ("thesis", "uniform"):
+            assert row["travel_time_s"] == pytest.approx(17.0 / row["eta"], rel=1e-6)
+            assert row["peak_torque_scaled_nm"] == pytest.approx(
+                peak(row["eta"], row["load_kg"]), abs=0.02
+            )
+        if row["method"] == "uniform":  # the largest feasible eta: at the limit, not past it
+            assert peak(row["eta"], row["load_kg"]) == pytest.approx(30.0, abs=0.02)
+            assert peak(1.002 * row["eta"], row["load_kg"]) > 30.0
+        if row["method"] == "time_optimal":  # the improved baseline, at the thesis's accuracy
+            assert row["final_position_error_m"] < 0.02
+            assert abs(row["final_heading_error_deg"]) < 1.0
 
 
 def test_step_rate_script_reports_ratio_to_cartpole(tmp_path, capsys):
@@ -71,3 +106,18 @@ def test_console_script_dispatches():
         [sys.executable, "-m", "wmr_gym.cli", "fly"], cwd=ROOT, capture_output=True, text=True
     )
     assert proc.returncode != 0 and "fly" in proc.stderr
+
+
+def test_margin_sweep_runs_and_the_default_margin_is_the_committed_sweeps_choice(tmp_path):
+    from benchmarks import margin_sweep
+    from wmr_gym.controllers.time_optimal import DEFAULT_MARGIN
+
+    out = margin_sweep.main(
+        ["--margins", "0.9", "--episodes", "1", "--json", str(tmp_path / "m.json")]
+    )
+    assert {r["condition"] for r in out["rows"]} == {"nominal", "randomized"}
+    for r in out["rows"]:
+        assert 0 <= r["strict_success_rate"] <= r["success_rate"] <= 1
+        assert r["time_ratio_task_bound"] >= 0.98  # never faster than its bound
+    committed = json.loads((ROOT / "docs" / "compare" / "margin_sweep.json").read_text())
+    assert committed["chosen_margin"] == DEFAULT_MARGIN

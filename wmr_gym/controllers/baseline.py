@@ -352,7 +352,10 @@ class ThesisWallFollow(_Controller):
     ``target_speed_m_per_s`` cruising speed; ``approach_length_m`` L (approach angle
     ``psi_des = clamp(e / L, +/- max_approach_rad)``); ``k_psi`` (1/s) heading gain;
     ``k_vel`` (1/s) velocity-loop gain; ``accel_limit`` (m/s^2) on the speed command;
-    ``corner_turn_radius_m`` for the right turn at a wall ahead.
+    ``corner_turn_radius_m`` for the right turn at a wall ahead. ``filter_sonar`` (default on)
+    carries the wall estimate through sonar hold, dropouts and outliers by odometry
+    (``sonar_gain``, ``gate_m``, ``gate_rad``, ``gate_updates``, ``hold_lost_s``; see
+    :meth:`_wall_estimate`); off, the raw pair geometry is used as the thesis does.
     """
 
     params: RobotParams = THESIS_PARAMS
@@ -365,6 +368,12 @@ class ThesisWallFollow(_Controller):
     accel_limit: float = 1.0
     corner_turn_radius_m: float = 1.0
     search_speed_m_per_s: float = 0.4
+    filter_sonar: bool = True
+    sonar_gain: float = 0.5
+    gate_m: float = 0.25
+    gate_rad: float = 0.25
+    gate_updates: int = 3
+    hold_lost_s: float = 0.4
     torque_limit_nm: float | None = None
 
     @classmethod
@@ -376,10 +385,60 @@ class ThesisWallFollow(_Controller):
         return super().from_env(env, **kwargs)
 
     def _initial_state(self, obs):
-        return {"v_cmd": 0.0, "seen": False, "turning": False}
+        return {
+            "v_cmd": 0.0,
+            "seen": False,
+            "turning": False,
+            "est": None,  # (e, psi) filtered, or None before the wall is first seen
+            "last_raw": None,
+            "since_valid_s": math.inf,
+            "rejected": 0,
+        }
+
+    def _wall_estimate(self, obs, st) -> tuple[float, float, bool]:
+        """(distance error, wall angle, valid) from the sonars, cleaned up (``filter_sonar``).
+
+        Between sonar updates (10 Hz, held in the observation) and through a dropout the
+        estimate is carried forward by odometry, ``e' = -v sin(psi)``, ``psi' = w``. A fresh
+        reading updates it with gain ``sonar_gain``; one that jumps from the prediction by
+        more than ``gate_m`` / ``gate_rad`` is an outlier (a random echo) and is ignored unless
+        ``gate_updates`` in a row agree (then the wall really changed: a corner). After
+        ``hold_lost_s`` without a valid reading the wall counts as lost.
+        """
+        e, psi, valid = float(obs[3]), float(obs[4]), bool(obs[5] > 0.5)
+        if not self.filter_sonar:
+            return e, psi, valid
+        v, w, dt = float(obs[6]), float(obs[7]), self.control_dt
+        est = st["est"]
+        if est is not None:  # predict by odometry
+            est = (est[0] - v * math.sin(est[1]) * dt, est[1] + w * dt)
+        raw = (float(obs[0]), float(obs[1]))
+        fresh = raw != st["last_raw"]
+        st["last_raw"] = raw
+        if valid:
+            st["since_valid_s"] = 0.0
+            if est is None:
+                est = (e, psi)
+            elif fresh:
+                de, dpsi = e - est[0], psi - est[1]
+                if abs(de) <= self.gate_m and abs(dpsi) <= self.gate_rad:
+                    g = self.sonar_gain
+                    est = (est[0] + g * de, est[1] + g * dpsi)
+                    st["rejected"] = 0
+                else:
+                    st["rejected"] += 1
+                    if st["rejected"] >= self.gate_updates:
+                        est, st["rejected"] = (e, psi), 0
+        else:
+            st["since_valid_s"] += dt
+        st["est"] = est
+        if est is None or st["since_valid_s"] > self.hold_lost_s:
+            return 0.0, 0.0, False
+        return est[0], est[1], True
 
     def _act(self, obs, st):
-        front, e, psi, valid = obs[2], obs[3], obs[4], obs[5] > 0.5
+        front = obs[2]
+        e, psi, valid = self._wall_estimate(obs, st)
         v, w = obs[6], obs[7]
         d_ref = obs[10]
         st["seen"] = st["seen"] or valid
