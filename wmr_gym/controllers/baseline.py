@@ -374,6 +374,7 @@ class ThesisWallFollow(_Controller):
     gate_rad: float = 0.25
     gate_updates: int = 3
     hold_lost_s: float = 0.4
+    max_wall_angle_rad: float = 1.0
     torque_limit_nm: float | None = None
 
     @classmethod
@@ -402,8 +403,10 @@ class ThesisWallFollow(_Controller):
         estimate is carried forward by odometry, ``e' = -v sin(psi)``, ``psi' = w``. A fresh
         reading updates it with gain ``sonar_gain``; one that jumps from the prediction by
         more than ``gate_m`` / ``gate_rad`` is an outlier (a random echo) and is ignored unless
-        ``gate_updates`` in a row agree (then the wall really changed: a corner). After
-        ``hold_lost_s`` without a valid reading the wall counts as lost.
+        ``gate_updates`` in a row agree (then the wall really changed: a corner). A pair
+        reading steeper than ``max_wall_angle_rad`` is no wall (the front sonar looks past a
+        convex corner). After ``hold_lost_s`` without a valid reading the wall counts as lost
+        (and the next valid reading starts the estimate afresh).
         """
         e, psi, valid = float(obs[3]), float(obs[4]), bool(obs[5] > 0.5)
         if not self.filter_sonar:
@@ -415,9 +418,13 @@ class ThesisWallFollow(_Controller):
         raw = (float(obs[0]), float(obs[1]))
         fresh = raw != st["last_raw"]
         st["last_raw"] = raw
+        # a pair whose wall angle is steeper than max_wall_angle_rad does not see one wall: at a
+        # convex corner the front sonar looks past the wall's end (go round it, as if lost)
+        valid = valid and abs(psi) <= self.max_wall_angle_rad
         if valid:
+            lost = st["since_valid_s"] > self.hold_lost_s
             st["since_valid_s"] = 0.0
-            if est is None:
+            if est is None or lost:
                 est = (e, psi)
             elif fresh:
                 de, dpsi = e - est[0], psi - est[1]
