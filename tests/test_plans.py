@@ -72,13 +72,16 @@ def test_bound_is_never_above_any_familys_time_optimal_time(start, goal):
     geo = plan_families(start, goal)
     assert set(geo) <= set(FAMILIES) and len(geo) >= 6
     for fam, paths in geo.items():
-        # each family retimed on its own, path by path, directly
+        # each family retimed on its own, path by path, directly (grid refined where stuck)
         total = 0.0
         for p in paths:
             ref = Reference(p, TrapezoidTiming(p.length, 10.0, 0.5))
-            total += time_optimal_scaling(
-                P, ref, n_grid=300 if not isinstance(p, SpinPath) else 120, grip=True
-            ).travel_time_s
+            for n in (300, 600, 1200):
+                try:
+                    total += time_optimal_scaling(P, ref, n_grid=n, grip=True).travel_time_s
+                    break
+                except ValueError:
+                    continue
         assert b.time_s <= b.times[fam] + 1e-9
         assert b.times[fam] == pytest.approx(total, rel=0.02)
     assert b.time_s == min(b.times.values())

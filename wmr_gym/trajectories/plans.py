@@ -59,7 +59,7 @@ FAMILIES = (
 )
 
 #: phase-plane grid points per path kind (refined x2, twice, where the profile gets stuck)
-GRID = {"hermite": 300, "reverse": 300, "spin": 120, "straight": 150}
+GRID = {"hermite": 300, "reverse": 300, "spin": 120, "straight": 300}
 
 
 def wrap(a: float) -> float:
