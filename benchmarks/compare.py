@@ -260,19 +260,30 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
     fig.savefig(out / "metrics.png", dpi=100)
     plt.close(fig)
     names.append("metrics.png")
-    for env, (world, per_ctrl, goal) in trajectories.items():
+    for env, (world, per_ctrl, goal, ref_m) in trajectories.items():
         fig, ax = plt.subplots(figsize=(6.5, 6))
         pts = [np.array([(p[0], p[1]) for p in traj]) for traj in per_ctrl.values() if traj]
         allxy = np.concatenate(pts) if pts else np.zeros((1, 2))
         if goal is not None:
             allxy = np.vstack([allxy, np.asarray(goal[:2])[None]])
-        pad = 1.0
+        ref_line = ()
+        if world.follow_path and ref_m is not None:  # wall following: the reference line
+            from wmr_gym.world import offset_polyline
+
+            ref_line = offset_polyline(
+                world.follow_path, world.follow_closed, ref_m + 0.5 * world.wall_thickness_m
+            )
+        # fitted to the paths (and, wall following, the followed walls beside them)
+        pad = 1.0 if goal is not None else (ref_m or 1.5) + 0.7
         lo, hi = allxy.min(axis=0) - pad, allxy.max(axis=0) + pad
         span = max(hi - lo)
         mid = 0.5 * (lo + hi)
         lo, hi = mid - 0.5 * span, mid + 0.5 * span  # square frame fitted to the paths
         for k, (a, b) in enumerate(world.walls):
             ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=3, label="wall" if k == 0 else None)
+        if ref_line:
+            rl = np.array(ref_line + ((ref_line[0],) if world.follow_closed else ()))
+            ax.plot(rl[:, 0], rl[:, 1], "k--", lw=0.8, label="reference line")
         for name, traj in per_ctrl.items():
             xy = np.array([(p[0], p[1]) for p in traj])
             ax.plot(xy[:, 0], xy[:, 1], lw=1.3, label=name, color=colors.get(name))
@@ -358,7 +369,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     rows: list[dict] = []
     episodes: list[dict] = []
-    trajectories: dict[str, tuple[Any, dict, Any]] = {}
+    trajectories: dict[str, tuple[Any, dict, Any, Any]] = {}
     bounds: dict[tuple[str, int], Any] = {}
     plan_cache: dict = {}
     t0 = time.perf_counter()
@@ -402,9 +413,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
                     )
                     if i == 0:
                         goal = tuple(env.unwrapped.goal) if p2p else None
-                        trajectories.setdefault(env_id, (env.unwrapped.world, {}, goal))[1][
-                            spec
-                        ] = rec.trajectory
+                        ref_m = None if p2p else getattr(env.unwrapped, "reference_m", 1.5)
+                        entry = (env.unwrapped.world, {}, goal, ref_m)
+                        trajectories.setdefault(env_id, entry)[1][spec] = rec.trajectory
                     recs.append(rec)
                     if bar:
                         bar.update(1)
