@@ -75,7 +75,7 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
     if method == "time_optimal":
         # the improved baseline, on the same (forward Hermite) path family: the plan retimed
         # within its torque/grip margin, interval-averaged feed-forward, hold on pose
-        ctrl: Any = TimeOptimalPointToPose(params=params, families=("forward",))
+        ctrl: Any = TimeOptimalPointToPose(params=params, families=("forward",), tangent_scale=1.0)
     else:
         ctrl = ThesisPointToPose(
             params=params, scaling=method, duration_s=17.0, accel_time_s=0.5, tangent_scale=1.0

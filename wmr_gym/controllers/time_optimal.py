@@ -55,6 +55,7 @@ class TimeOptimalPointToPose(_Controller):
     hold_omega_n: float = 4.0
     spin_omega_n: float = 6.0
     pose_delay_s: float = 0.005
+    tangent_scale: float | None = None  # Hermite tangent length / chord; None: smoothest
     torque_limit_nm: float | None = None
     last_plan: Plan | None = field(default=None, repr=False)
 
@@ -105,6 +106,7 @@ class TimeOptimalPointToPose(_Controller):
             families=self.families,
             margin=self.margin,
             grip_fraction=self.margin,
+            tangent_scale=self.tangent_scale,
         )
         assert bound.plan is not None
         self.last_plan = bound.plan

@@ -72,11 +72,15 @@ def _spin(x, y, th, to) -> list:
     return [SpinPath(x, y, th, d)] if abs(d) > 1e-9 else []
 
 
-def plan_families(start, goal, families=FAMILIES) -> dict[str, list[Any]]:
+def plan_families(
+    start, goal, families=FAMILIES, tangent_scale: float | None = None
+) -> dict[str, list[Any]]:
     """The geometric plans (lists of paths) of each family from ``start`` to ``goal``.
 
-    A family whose Hermite path has a cusp (the cubic degenerates) is left out. Headings along
-    the plan are continuous (a turn by +/- pi goes the shorter way, or counter-clockwise).
+    Hermite paths take the smoothest tangent length (:meth:`HermitePath.smoothest`: the least
+    peak curvature, not the fastest), or ``tangent_scale`` x the chord if given. A family
+    whose Hermite path has a cusp (the cubic degenerates) is left out. Headings along the plan
+    are continuous (a turn by +/- pi goes the shorter way, or counter-clockwise).
     """
     x0, y0, th0 = map(float, start)
     x1, y1, th1 = map(float, goal)
@@ -85,7 +89,18 @@ def plan_families(start, goal, families=FAMILIES) -> dict[str, list[Any]]:
     for fam in families:
         rev = fam.endswith("_rev") or fam == "reverse"
         face = bearing + math.pi if rev else bearing  # heading that faces (or backs to) the goal
-        mk = ReversedPath if rev else HermitePath.smoothest
+        if tangent_scale is None:
+            mk = ReversedPath if rev else HermitePath.smoothest
+        else:
+            k = float(tangent_scale)
+
+            def mk(a, b, _rev=rev, _k=k):
+                return (
+                    ReversedPath(a, b, tangent_scale=_k)
+                    if _rev
+                    else HermitePath(a, b, tangent_scale=_k)
+                )
+
         try:
             if fam in ("forward", "reverse"):
                 paths = [mk((x0, y0, th0), (x1, y1, th0 + wrap(th1 - th0)))]
@@ -233,6 +248,7 @@ def task_bound(
     families=FAMILIES,
     margin: float = 1.0,
     grip_fraction: float = 1.0,
+    tangent_scale: float | None = None,
 ) -> TaskBound:
     """Time-optimal time (s) to the goal pose: the minimum over the plan families.
 
@@ -241,13 +257,14 @@ def task_bound(
     load's pitch coupling), the tyres' lateral grip on the driven wheels (times
     ``grip_fraction``; ``grip=False`` drops it), rest to rest, at the goal pose exactly.
     **Excludes**: settling at the goal (no tracking error to remove, no time to meet the
-    success test's speed thresholds); the 20 Hz control period (torque is continuous in time,
+    success test's speed thresholds); other Hermite tangent lengths than the smoothest (a
+    longer, straighter path can be faster or slower); the 20 Hz control period (torque is continuous in time,
     not held per step); the success tolerance (a controller may stop up to 0.15 m and 10 deg
     short of the pose it is measured against); motions outside these families (blended turns
     while moving between segments, skidding). It is therefore the best time known over these
     plans, a bound for controllers that drive such plans, not a proof over every motion.
     """
-    geo = plan_families(start, goal, families)
+    geo = plan_families(start, goal, families, tangent_scale)
     times: dict[str, float] = {}
     failed: list[str] = []
     refined = 0

@@ -116,7 +116,8 @@ class HermitePath:
 
         With the goal behind the start, a fixed tangent scale can bend the cubic into a loop of
         a few cm radius (a near-cusp, where the robot must nearly stop and pivot); trying a few
-        tangent lengths avoids that. The thesis's case keeps scale 1 (it is smoothest there too).
+        tangent lengths avoids that. (The thesis's case is smoothest at scale 1.5; the thesis
+        reproduction keeps scale 1.)
         """
         best, best_k = None, math.inf
         for k in scales:
