@@ -197,3 +197,19 @@ def test_committed_benchmark_no_episode_beats_its_task_bound():
         if r["env"] == "WMRPointToPose-v0":
             assert r["time_ratio_task_bound"] is not None and "time_ratio_plan" in r
             assert r["time_ratio_task_bound_n"] == round(r["success_rate"] * r["episodes"])
+
+
+def test_plotted_error_bars_stay_inside_the_physical_range():
+    rows = [
+        {"success_rate": 1.0, "success_rate_low": 0.84, "success_rate_high": 1.0},
+        {"success_rate": 0.0, "success_rate_low": 0.0, "success_rate_high": 0.16},
+        {"success_rate": None, "success_rate_low": None, "success_rate_high": None},
+    ]
+    m, err = compare._error_bars(rows, "success_rate")
+    top, bottom = m + err[1], m - err[0]
+    assert top[0] == 1.0 and bottom[1] == 0.0 and err[1][0] == 0.0
+    assert (err[:, 2] == 0).all()  # no interval, no bar
+    rows = [compare_row := {"final_position_error_m": 0.01}]
+    compare_row.update(final_position_error_m_low=0.0, final_position_error_m_high=0.03)
+    m, err = compare._error_bars(rows, "final_position_error_m")
+    assert m[0] - err[0][0] == 0.0  # clipped at 0 m, not below

@@ -179,3 +179,34 @@ def test_time_optimal_commands_replayed_in_the_model_reach_the_goal():
     rx, ry, rth, rv, rw = _replay(actions, (0.0, 0.0, 0.0))
     assert math.hypot(rx - 1.5, ry - 7.0) < 0.05 and abs(math.degrees(rth - math.pi / 2)) < 2
     assert abs(rv) < 0.15 and abs(rw) < 0.3
+
+
+def test_wall_follower_holds_two_cm_on_straight_walls_with_default_noise():
+    env = gym.make("WMRWallFollow-v0")  # default sonar noise, dropouts and outliers
+    for seed in range(4):
+        rec = run_episode(env, ThesisWallFollow.from_env(env), seed)
+        assert rec.success and not rec.collision, seed
+        assert rec.tracking_error_rms_straight_m <= 0.02, (seed, rec.tracking_error_rms_straight_m)
+
+
+def test_wall_estimate_ignores_an_outlier_echo_and_rides_through_a_dropout():
+    ctrl = ThesisWallFollow(control_dt=0.05)
+    st = ctrl._initial_state(None)
+
+    def obs(r0, r1, e, psi, valid, v=1.0, w=0.0):
+        return np.array([r0, r1, 5.0, e, psi, float(valid), v, w, 0, 0, 1.5])
+
+    for k in range(6):  # on the line, parallel to the wall, fresh readings each step
+        e, psi, ok = ctrl._wall_estimate(obs(1.0 + 1e-3 * k, 1.0 + 1e-3 * k, 0.0, 0.0, True), st)
+    assert ok and abs(e) < 0.01 and abs(psi) < 0.01
+    # a random echo: the front sonar reads 0.3 m for one update
+    e, psi, ok = ctrl._wall_estimate(obs(0.3, 1.0, -0.35, 0.62, True), st)
+    assert ok and abs(e) < 0.01 and abs(psi) < 0.01
+    # a dropout (max range: invalid) for two steps: the estimate carries on
+    for _ in range(2):
+        e, psi, ok = ctrl._wall_estimate(obs(8.0, 1.0, 0.0, 0.0, False), st)
+        assert ok and abs(e) < 0.01
+    # raw mode (the thesis's): the echo goes straight through
+    raw = ThesisWallFollow(filter_sonar=False)
+    e, psi, ok = raw._wall_estimate(obs(0.3, 1.0, -0.35, 0.62, True), raw._initial_state(None))
+    assert psi == pytest.approx(0.62)
