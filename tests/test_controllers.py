@@ -158,7 +158,10 @@ def test_time_optimal_baseline_drives_close_to_its_bound_and_stops_on_the_goal(s
     assert rec.final_position_error_m <= 0.03 and abs(rec.final_heading_error_deg) <= 2
     assert 0.98 * bound.time_s <= rec.time_to_goal_s <= 1.2 * bound.time_s
     if goal[0] < 0:  # behind: it backs up, as the bound's plan does
-        assert ctrl.last_plan.family.endswith("rev") or ctrl.last_plan.family == "reverse"
+        from wmr_gym.trajectories import base_family
+
+        fam = base_family(ctrl.last_plan.family)
+        assert fam.endswith("rev") or fam == "reverse"
 
 
 def test_time_optimal_commands_replayed_in_the_model_reach_the_goal():

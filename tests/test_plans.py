@@ -14,6 +14,7 @@ from wmr_gym.trajectories import (
     ReversedPath,
     SpinPath,
     TrapezoidTiming,
+    base_family,
     plan_families,
     reference_torques,
     retime_plan,
@@ -55,7 +56,7 @@ def test_bound_on_a_goal_straight_ahead_is_the_straight_line_time():
     direct = time_optimal_scaling(
         P, Reference(line, TrapezoidTiming(line.length, 10.0, 0.5)), n_grid=300, grip=True
     )
-    assert b.family in ("forward", "turn_straight_turn")  # both are the straight line here
+    assert base_family(b.family) in ("forward", "turn_straight_turn")  # straight lines here
     assert b.time_s == pytest.approx(direct.travel_time_s, rel=1e-9)
     # and the straight-line time-optimal time is the bang-bang one of the dynamics
     assert b.time_s == pytest.approx(_bang_bang_straight(P, d), rel=0.01)
@@ -70,7 +71,7 @@ def test_bound_is_never_above_any_familys_time_optimal_time(start, goal):
     b = task_bound(P, start, goal)
     assert not b.fallback and math.isfinite(b.time_s)
     geo = plan_families(start, goal)
-    assert set(geo) <= set(FAMILIES) and len(geo) >= 6
+    assert {base_family(f) for f in geo} <= set(FAMILIES) and len(geo) >= 10
     for fam, paths in geo.items():
         # each family retimed on its own, path by path, directly (grid refined where stuck)
         total = 0.0
@@ -89,7 +90,7 @@ def test_bound_is_never_above_any_familys_time_optimal_time(start, goal):
 
 def test_goal_straight_behind_is_fastest_backing_up():
     b = task_bound(P, (0.0, 0.0, 0.0), (-4.0, 0.0, 0.0))
-    assert b.family in ("reverse", "turn_straight_turn_rev")
+    assert base_family(b.family) in ("reverse", "turn_straight_turn_rev")
     # the same time as driving 4 m forwards (the robot is symmetric front to back)
     ahead = task_bound(P, (0.0, 0.0, 0.0), (4.0, 0.0, 0.0))
     assert b.time_s == pytest.approx(ahead.time_s, rel=1e-6)

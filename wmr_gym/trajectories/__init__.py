@@ -1,6 +1,16 @@
 """Reference paths, speed profiles and time scaling (thesis ch. 5)."""
 
-from .plans import FAMILIES, Plan, TaskBound, plan_families, retime_path, retime_plan, task_bound
+from .plans import (
+    FAMILIES,
+    TANGENT_SCALES,
+    Plan,
+    TaskBound,
+    base_family,
+    plan_families,
+    retime_path,
+    retime_plan,
+    task_bound,
+)
 from .reference import (
     HermitePath,
     PhaseTiming,
@@ -23,6 +33,8 @@ from .scaling import (
 
 __all__ = [
     "FAMILIES",
+    "TANGENT_SCALES",
+    "base_family",
     "Plan",
     "TaskBound",
     "plan_families",

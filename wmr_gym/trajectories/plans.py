@@ -41,6 +41,8 @@ __all__ = [
     "Plan",
     "TaskBound",
     "plan_families",
+    "base_family",
+    "TANGENT_SCALES",
     "retime_path",
     "retime_plan",
     "task_bound",
@@ -72,60 +74,79 @@ def _spin(x, y, th, to) -> list:
     return [SpinPath(x, y, th, d)] if abs(d) > 1e-9 else []
 
 
+#: Hermite tangent lengths (x the chord) tried besides the smoothest one, per family: the
+#: smoothest path (least peak curvature) is often not the fastest; a shorter tangent gives a
+#: shorter path with its curvature near the ends, where the robot is slow anyway
+#: (only for the one-path families, which give the bound on most episodes: each member costs
+#: a phase-plane retiming per episode)
+TANGENT_SCALES: dict[str, tuple[float, ...]] = {
+    "forward": (0.5, 0.75, 1.0),
+    "reverse": (0.5, 0.75, 1.0),
+}
+
+
+def base_family(name: str) -> str:
+    """``forward@0.75`` -> ``forward`` (a family name with its tangent scale dropped)."""
+    return name.split("@", 1)[0]
+
+
+def _family_paths(fam, start, goal, k):
+    """The paths of one family; ``k`` the Hermite tangent scale (None: the smoothest)."""
+    x0, y0, th0 = start
+    x1, y1, th1 = goal
+    bearing = math.atan2(y1 - y0, x1 - x0)
+    rev = fam.endswith("_rev") or fam == "reverse"
+    face = bearing + math.pi if rev else bearing  # heading that faces (or backs to) the goal
+
+    def mk(a, b):
+        if k is None:
+            return ReversedPath(a, b) if rev else HermitePath.smoothest(a, b)
+        return ReversedPath(a, b, tangent_scale=k) if rev else HermitePath(a, b, tangent_scale=k)
+
+    if fam in ("forward", "reverse"):
+        return [mk((x0, y0, th0), (x1, y1, th0 + wrap(th1 - th0)))]
+    h = th0 + wrap(face - th0)
+    if fam.startswith("turn_straight_turn"):
+        line = (
+            ReversedPath((x0, y0, h), (x1, y1, h), tangent_scale=1.0)
+            if rev
+            else HermitePath((x0, y0, h), (x1, y1, h), tangent_scale=1.0)
+        )
+        return [*_spin(x0, y0, th0, h), line, *_spin(x1, y1, h, th1)]
+    if fam.startswith("turn_then_path"):
+        return [*_spin(x0, y0, th0, h), mk((x0, y0, h), (x1, y1, h + wrap(th1 - h)))]
+    if fam.startswith("path_then_turn"):
+        p = mk((x0, y0, th0), (x1, y1, h))
+        return [p, *_spin(x1, y1, float(p.evaluate(p.length)["theta"]), th1)]
+    raise KeyError(fam)
+
+
 def plan_families(
     start, goal, families=FAMILIES, tangent_scale: float | None = None
 ) -> dict[str, list[Any]]:
     """The geometric plans (lists of paths) of each family from ``start`` to ``goal``.
 
-    Hermite paths take the smoothest tangent length (:meth:`HermitePath.smoothest`: the least
-    peak curvature, not the fastest), or ``tangent_scale`` x the chord if given. A family
-    whose Hermite path has a cusp (the cubic degenerates) is left out. Headings along the plan
-    are continuous (a turn by +/- pi goes the shorter way, or counter-clockwise).
+    Hermite paths take the smoothest tangent length (:meth:`HermitePath.smoothest`) and, as
+    further members named ``family@k``, the tangent scales ``k`` of :data:`TANGENT_SCALES`; with
+    ``tangent_scale`` given, only that one. A member whose Hermite path has a cusp (the cubic
+    degenerates) is left out. Headings along the plan are continuous (a turn by +/- pi goes the
+    shorter way, or counter-clockwise).
     """
-    x0, y0, th0 = map(float, start)
-    x1, y1, th1 = map(float, goal)
-    bearing = math.atan2(y1 - y0, x1 - x0)
+    start = tuple(map(float, start))
+    goal = tuple(map(float, goal))
     out: dict[str, list[Any]] = {}
     for fam in families:
-        rev = fam.endswith("_rev") or fam == "reverse"
-        face = bearing + math.pi if rev else bearing  # heading that faces (or backs to) the goal
-        if tangent_scale is None:
-            mk = ReversedPath if rev else HermitePath.smoothest
+        if fam not in FAMILIES:
+            raise ValueError(f"unknown plan family {fam!r}; known: {FAMILIES}")
+        if tangent_scale is not None:
+            members: list[tuple[str, float | None]] = [(fam, float(tangent_scale))]
         else:
-            k = float(tangent_scale)
-
-            def mk(a, b, _rev=rev, _k=k):
-                return (
-                    ReversedPath(a, b, tangent_scale=_k)
-                    if _rev
-                    else HermitePath(a, b, tangent_scale=_k)
-                )
-
-        try:
-            if fam in ("forward", "reverse"):
-                paths = [mk((x0, y0, th0), (x1, y1, th0 + wrap(th1 - th0)))]
-            elif fam.startswith("turn_straight_turn"):
-                h = th0 + wrap(face - th0)
-                line = (
-                    ReversedPath((x0, y0, h), (x1, y1, h), tangent_scale=1.0)
-                    if rev
-                    else HermitePath((x0, y0, h), (x1, y1, h), tangent_scale=1.0)
-                )
-                paths = [*_spin(x0, y0, th0, h), line, *_spin(x1, y1, h, th1)]
-            elif fam.startswith("turn_then_path"):
-                h = th0 + wrap(face - th0)
-                paths = [*_spin(x0, y0, th0, h), mk((x0, y0, h), (x1, y1, h + wrap(th1 - h)))]
-            elif fam.startswith("path_then_turn"):
-                h = th0 + wrap(face - th0)
-                p = mk((x0, y0, th0), (x1, y1, h))
-                paths = [p, *_spin(x1, y1, float(p.evaluate(p.length)["theta"]), th1)]
-            else:
-                raise ValueError(f"unknown plan family {fam!r}; known: {FAMILIES}")
-        except ValueError as e:
-            if "unknown plan family" in str(e):
-                raise
-            continue  # no such path (a cusp): the family does not exist for this pose pair
-        out[fam] = paths
+            members = [(fam, None)] + [(f"{fam}@{k:g}", k) for k in TANGENT_SCALES.get(fam, ())]
+        for name, k in members:
+            try:
+                out[name] = _family_paths(fam, start, goal, k)
+            except ValueError:
+                continue  # no such path (a cusp): the member does not exist for this pose pair
     return out
 
 
@@ -257,8 +278,8 @@ def task_bound(
     load's pitch coupling), the tyres' lateral grip on the driven wheels (times
     ``grip_fraction``; ``grip=False`` drops it), rest to rest, at the goal pose exactly.
     **Excludes**: settling at the goal (no tracking error to remove, no time to meet the
-    success test's speed thresholds); other Hermite tangent lengths than the smoothest (a
-    longer, straighter path can be faster or slower); the 20 Hz control period (torque is continuous in time,
+    success test's speed thresholds); Hermite tangent lengths other than the smoothest and
+    :data:`TANGENT_SCALES`; the 20 Hz control period (torque is continuous in time,
     not held per step); the success tolerance (a controller may stop up to 0.15 m and 10 deg
     short of the pose it is measured against); motions outside these families (blended turns
     while moving between segments, skidding). It is therefore the best time known over these
