@@ -1,6 +1,6 @@
 """Choose the time-optimal baseline's torque and grip margin by a sweep.
 
-    python -m benchmarks.margin_sweep [--margins 0.8 0.85 0.9 0.95 1.0] [--seed 1000]
+    python -m benchmarks.margin_sweep [--margins 0.85 0.9 0.95] [--seed 1000]
         [--episodes 10] [--json docs/compare/margin_sweep.json]
 
 For each margin, :class:`~wmr_gym.controllers.TimeOptimalPointToPose` runs on
@@ -62,7 +62,7 @@ def choose(rows: list[dict]) -> float | None:
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--margins", type=float, nargs="+", default=[0.8, 0.85, 0.9, 0.95, 1.0])
+    ap.add_argument("--margins", type=float, nargs="+", default=[0.85, 0.9, 0.95])
     ap.add_argument("--seed", type=int, default=1000)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--json", default=None, help="write the table here")

@@ -29,7 +29,7 @@ from .baseline import _Controller, point_tracking_accel
 __all__ = ["TimeOptimalPointToPose", "DEFAULT_MARGIN"]
 
 #: fraction of the torque limit and the tyre grip the plan may use (``benchmarks.margin_sweep``)
-DEFAULT_MARGIN = 0.9
+DEFAULT_MARGIN = 0.95
 
 
 @dataclass
