@@ -33,7 +33,14 @@ import numpy as np
 
 from ..dynamics import inverse_dynamics
 from ..params import THESIS_PARAMS, RobotParams
-from ..trajectories import HermitePath, Reference, ScalingResult, TrapezoidTiming, scale_reference
+from ..trajectories import (
+    HermitePath,
+    Reference,
+    ScalingResult,
+    SpinPath,
+    TrapezoidTiming,
+    scale_reference,
+)
 
 __all__ = ["ThesisPointToPose", "KanayamaPointToPose", "PolarPointToPose", "ThesisWallFollow"]
 
@@ -258,26 +265,50 @@ class ThesisPointToPose(_Controller):
         return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
 
     def _track(self, xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w):
-        b = self.b
-        cr, sr, c, s = math.cos(thr), math.sin(thr), math.cos(th), math.sin(th)
-        # control point P and its rates, reference and estimate
-        pr = (xr + b * cr, yr + b * sr)
-        pdr = (vr * cr - b * wr * sr, vr * sr + b * wr * cr)
-        pddr = (
-            vdr * cr - b * wdr * sr - wr * (vr * sr + b * wr * cr),
-            vdr * sr + b * wdr * cr + wr * (vr * cr - b * wr * sr),
+        vdot, wdot = point_tracking_accel(
+            self.b, self.omega_n, self.zeta, (xr, yr, thr, vr, wr, vdr, wdr), (x, y, th, v, w)
         )
-        p = (x + b * c, y + b * s)
-        pd = (v * c - b * w * s, v * s + b * w * c)
-        kp, kd = self.omega_n**2, 2 * self.zeta * self.omega_n
-        ax = pddr[0] + kd * (pdr[0] - pd[0]) + kp * (pr[0] - p[0])
-        ay = pddr[1] + kd * (pdr[1] - pd[1]) + kp * (pr[1] - p[1])
-        # P'' = M(th) (v', w') + w (-v s - b w c, v c - b w s);  M = [[c, -b s], [s, b c]]
-        ax -= w * (-v * s - b * w * c)
-        ay -= w * (v * c - b * w * s)
-        vdot = c * ax + s * ay
-        wdot = (-s * ax + c * ay) / b
         return self._command(v, w, vdot, wdot)
+
+    def planned_paths(self, st) -> list:
+        """The geometric plan this episode drove (turns on the spot and the Hermite path)."""
+        out = []
+        x0, y0, th0 = st["start"]
+        if st.get("spin") is not None:
+            out.append(SpinPath(x0, y0, th0, st["spin_sign"] * st["spin"].length))
+        path = st["plan"].reference.path
+        out.append(path)
+        if st.get("spin2") is not None:
+            x1, y1, th1 = path.goal
+            out.append(SpinPath(x1, y1, th1, st["spin2_sign"] * st["spin2"].length))
+        return out
+
+
+def point_tracking_accel(b, omega_n, zeta, ref, est):
+    """(v', w') of computed torque + PD (5-8) on the control point P, ``b`` ahead of the centre
+    of mass (``b < 0``: behind it, for driving backwards), through the decoupling matrix.
+
+    ``ref`` = (x, y, theta, v, w, v', w') of the reference, ``est`` = (x, y, theta, v, w).
+    """
+    xr, yr, thr, vr, wr, vdr, wdr = ref
+    x, y, th, v, w = est
+    cr, sr, c, s = math.cos(thr), math.sin(thr), math.cos(th), math.sin(th)
+    # control point P and its rates, reference and estimate
+    pr = (xr + b * cr, yr + b * sr)
+    pdr = (vr * cr - b * wr * sr, vr * sr + b * wr * cr)
+    pddr = (
+        vdr * cr - b * wdr * sr - wr * (vr * sr + b * wr * cr),
+        vdr * sr + b * wdr * cr + wr * (vr * cr - b * wr * sr),
+    )
+    p = (x + b * c, y + b * s)
+    pd = (v * c - b * w * s, v * s + b * w * c)
+    kp, kd = omega_n**2, 2 * zeta * omega_n
+    ax = pddr[0] + kd * (pdr[0] - pd[0]) + kp * (pr[0] - p[0])
+    ay = pddr[1] + kd * (pdr[1] - pd[1]) + kp * (pr[1] - p[1])
+    # P'' = M(th) (v', w') + w (-v s - b w c, v c - b w s);  M = [[c, -b s], [s, b c]]
+    ax -= w * (-v * s - b * w * c)
+    ay -= w * (v * c - b * w * s)
+    return c * ax + s * ay, (-s * ax + c * ay) / b
 
 
 @dataclass
@@ -321,7 +352,10 @@ class ThesisWallFollow(_Controller):
     ``target_speed_m_per_s`` cruising speed; ``approach_length_m`` L (approach angle
     ``psi_des = clamp(e / L, +/- max_approach_rad)``); ``k_psi`` (1/s) heading gain;
     ``k_vel`` (1/s) velocity-loop gain; ``accel_limit`` (m/s^2) on the speed command;
-    ``corner_turn_radius_m`` for the right turn at a wall ahead.
+    ``corner_turn_radius_m`` for the right turn at a wall ahead. ``filter_sonar`` (default on)
+    carries the wall estimate through sonar hold, dropouts and outliers by odometry
+    (``sonar_gain``, ``gate_m``, ``gate_rad``, ``gate_updates``, ``hold_lost_s``; see
+    :meth:`_wall_estimate`); off, the raw pair geometry is used as the thesis does.
     """
 
     params: RobotParams = THESIS_PARAMS
@@ -334,6 +368,13 @@ class ThesisWallFollow(_Controller):
     accel_limit: float = 1.0
     corner_turn_radius_m: float = 1.0
     search_speed_m_per_s: float = 0.4
+    filter_sonar: bool = True
+    sonar_gain: float = 0.5
+    gate_m: float = 0.25
+    gate_rad: float = 0.25
+    gate_updates: int = 3
+    hold_lost_s: float = 0.4
+    max_wall_angle_rad: float = 1.0
     torque_limit_nm: float | None = None
 
     @classmethod
@@ -345,10 +386,66 @@ class ThesisWallFollow(_Controller):
         return super().from_env(env, **kwargs)
 
     def _initial_state(self, obs):
-        return {"v_cmd": 0.0, "seen": False, "turning": False}
+        return {
+            "v_cmd": 0.0,
+            "seen": False,
+            "turning": False,
+            "est": None,  # (e, psi) filtered, or None before the wall is first seen
+            "last_raw": None,
+            "since_valid_s": math.inf,
+            "rejected": 0,
+        }
+
+    def _wall_estimate(self, obs, st) -> tuple[float, float, bool]:
+        """(distance error, wall angle, valid) from the sonars, cleaned up (``filter_sonar``).
+
+        Between sonar updates (10 Hz, held in the observation) and through a dropout the
+        estimate is carried forward by odometry, ``e' = -v sin(psi)``, ``psi' = w``. A fresh
+        reading updates it with gain ``sonar_gain``; one that jumps from the prediction by
+        more than ``gate_m`` / ``gate_rad`` is an outlier (a random echo) and is ignored unless
+        ``gate_updates`` in a row agree (then the wall really changed: a corner). A pair
+        reading steeper than ``max_wall_angle_rad`` is no wall (the front sonar looks past a
+        convex corner). After ``hold_lost_s`` without a valid reading the wall counts as lost
+        (and the next valid reading starts the estimate afresh).
+        """
+        e, psi, valid = float(obs[3]), float(obs[4]), bool(obs[5] > 0.5)
+        if not self.filter_sonar:
+            return e, psi, valid
+        v, w, dt = float(obs[6]), float(obs[7]), self.control_dt
+        est = st["est"]
+        if est is not None:  # predict by odometry
+            est = (est[0] - v * math.sin(est[1]) * dt, est[1] + w * dt)
+        raw = (float(obs[0]), float(obs[1]))
+        fresh = raw != st["last_raw"]
+        st["last_raw"] = raw
+        # a pair whose wall angle is steeper than max_wall_angle_rad does not see one wall: at a
+        # convex corner the front sonar looks past the wall's end (go round it, as if lost)
+        valid = valid and abs(psi) <= self.max_wall_angle_rad
+        if valid:
+            lost = st["since_valid_s"] > self.hold_lost_s
+            st["since_valid_s"] = 0.0
+            if est is None or lost:
+                est = (e, psi)
+            elif fresh:
+                de, dpsi = e - est[0], psi - est[1]
+                if abs(de) <= self.gate_m and abs(dpsi) <= self.gate_rad:
+                    g = self.sonar_gain
+                    est = (est[0] + g * de, est[1] + g * dpsi)
+                    st["rejected"] = 0
+                else:
+                    st["rejected"] += 1
+                    if st["rejected"] >= self.gate_updates:
+                        est, st["rejected"] = (e, psi), 0
+        else:
+            st["since_valid_s"] += dt
+        st["est"] = est
+        if est is None or st["since_valid_s"] > self.hold_lost_s:
+            return 0.0, 0.0, False
+        return est[0], est[1], True
 
     def _act(self, obs, st):
-        front, e, psi, valid = obs[2], obs[3], obs[4], obs[5] > 0.5
+        front = obs[2]
+        e, psi, valid = self._wall_estimate(obs, st)
         v, w = obs[6], obs[7]
         d_ref = obs[10]
         st["seen"] = st["seen"] or valid

@@ -1,10 +1,23 @@
 """Reference paths, speed profiles and time scaling (thesis ch. 5)."""
 
+from .plans import (
+    FAMILIES,
+    TANGENT_SCALES,
+    Plan,
+    TaskBound,
+    base_family,
+    plan_families,
+    retime_path,
+    retime_plan,
+    task_bound,
+)
 from .reference import (
     HermitePath,
     PhaseTiming,
     Reference,
+    ReversedPath,
     ScaledTiming,
+    SpinPath,
     TrapezoidTiming,
     reference_torques,
 )
@@ -19,6 +32,17 @@ from .scaling import (
 )
 
 __all__ = [
+    "FAMILIES",
+    "TANGENT_SCALES",
+    "base_family",
+    "Plan",
+    "TaskBound",
+    "plan_families",
+    "retime_path",
+    "retime_plan",
+    "task_bound",
+    "ReversedPath",
+    "SpinPath",
     "HermitePath",
     "PhaseTiming",
     "Reference",
