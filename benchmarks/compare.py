@@ -69,6 +69,23 @@ class ControllerError(RuntimeError):
     """A controller spec that cannot be built, named in the message."""
 
 
+def is_point_to_pose(env_id: str) -> bool:
+    """Whether ``env_id`` (``"wmr_gym:ID"`` too) runs the point-to-pose task, read from the
+    registered env's task class (not from its name)."""
+    from wmr_gym.envs.base import resolve_task
+    from wmr_gym.tasks.point_to_pose import PointToPoseTask
+
+    spec = gym.spec(env_id.split(":")[-1])
+    task = (spec.kwargs or {}).get("task")
+    if task is None:
+        entry = spec.entry_point
+        if isinstance(entry, str):
+            module, _, name = entry.partition(":")
+            entry = getattr(importlib.import_module(module), name)
+        task = getattr(entry, "task_class", None)
+    return task is not None and issubclass(resolve_task(task), PointToPoseTask)
+
+
 def build_controller(spec: str, env) -> Any | None:
     """The controller for ``spec`` on ``env``, or ``None`` if it does not apply to this env."""
     from wmr_gym.controllers import (
@@ -79,7 +96,7 @@ def build_controller(spec: str, env) -> Any | None:
     )
 
     env_id = env.spec.id
-    p2p = env_id.startswith("WMRPointToPose")
+    p2p = is_point_to_pose(env_id)
     if spec == "baseline" or spec.startswith("baseline:"):
         scaling = spec.split(":", 1)[1] if ":" in spec else "thesis"
         if scaling not in ("thesis", "uniform", "time_optimal"):
@@ -226,7 +243,7 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
     fig, axes = plt.subplots(len(envs), ncol, figsize=(3.3 * ncol, 3.4 * len(envs)), squeeze=False)
     for i, env in enumerate(envs):
         sub = [r for r in rows if r["env"] == env]
-        panels = PANELS["WMRPointToPose" if env.startswith("WMRPointToPose") else "WMRWallFollow"]
+        panels = PANELS["WMRPointToPose" if is_point_to_pose(env) else "WMRWallFollow"]
         for j, (key, label) in enumerate(panels):
             ax = axes[i, j]
             vals, err = _error_bars(sub, key)
@@ -365,7 +382,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
                 "kanayama, ppo, sb3:PATH or module:Class"
             )
         if name in POINT_TO_POSE_ONLY:
-            fits = [e for e in envs if e.split(":")[-1].startswith("WMRPointToPose")]
+            fits = [e for e in envs if is_point_to_pose(e)]
             misfits = [e for e in envs if e not in fits]
             if not fits or (misfits and args.envs):
                 ap.error(
@@ -443,7 +460,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     failure = None
     for env_id in envs:
         env = gym.make(env_id)
-        p2p = env_id.startswith("WMRPointToPose")
+        p2p = is_point_to_pose(env_id)
         for spec in specs:
             try:
                 ctrl = build_controller(spec, env)
@@ -479,9 +496,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         plan_time=plan_time if p2p else None,
                     )
                     if i == 0:
-                        goal = tuple(env.unwrapped.goal) if p2p else None
-                        ref_m = None if p2p else getattr(env.unwrapped, "reference_m", 1.5)
-                        entry = (env.unwrapped.world, {}, goal, ref_m)
+                        u = env.unwrapped
+                        goal = u.task.overlay(0, u.sim).goal  # what the task says to draw
+                        ref_m = None if p2p else float(u.task.reference_m[0])
+                        entry = (u.world, {}, goal, ref_m)
                         trajectories.setdefault(env_id, entry)[1][spec] = rec.trajectory
                     recs.append(rec)
                     if bar:
@@ -526,7 +544,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         + ")."
     )
     for r in rows:
-        if r["env"].startswith("WMRPointToPose"):
+        if is_point_to_pose(r["env"]):
             print(
                 f"{r['controller']}: bound fallbacks {r['bound_fallbacks']}, fastest episode "
                 f"{_num(r['time_ratio_task_bound_min']):.3f} x its task bound"

@@ -33,6 +33,8 @@ import numpy as np
 
 from ..dynamics import inverse_dynamics
 from ..params import THESIS_PARAMS, RobotParams
+from ..tasks.point_to_pose import PointToPoseTask
+from ..tasks.wall_follow import WallFollowTask
 from ..trajectories import (
     HermitePath,
     Reference,
@@ -43,6 +45,10 @@ from ..trajectories import (
 )
 
 __all__ = ["ThesisPointToPose", "KanayamaPointToPose", "PolarPointToPose", "ThesisWallFollow"]
+
+#: observation indices by name (the tasks' layouts)
+P2P = PointToPoseTask.layout
+WF = WallFollowTask.layout
 
 
 class _Controller:
@@ -214,8 +220,12 @@ class ThesisPointToPose(_Controller):
         return res
 
     def _initial_state(self, obs):
-        start = (float(obs[7]), float(obs[8]), math.atan2(obs[10], obs[9]))
-        goal = (float(obs[11]), float(obs[12]), float(obs[13]))
+        start = (
+            float(obs[P2P["x_est"]]),
+            float(obs[P2P["y_est"]]),
+            math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
+        )
+        goal = (float(obs[P2P["goal_x"]]), float(obs[P2P["goal_y"]]), float(obs[P2P["goal_theta"]]))
         h0, h1, spin, spin2 = self.plan_spins(start, goal)
         st = {"k": 0, "start": start, "spin": spin, "spin2": spin2}
         st["spin_sign"] = math.copysign(1.0, h0 - start[2])
@@ -260,8 +270,12 @@ class ThesisPointToPose(_Controller):
         t = (st["k"] + 0.5) * self.control_dt  # torque held over the coming interval
         st["k"] += 1
         (xr, yr, thr, vr, wr, vdr, wdr), _ = self._reference_at(st, t)
-        x, y, th = obs[7], obs[8], math.atan2(obs[10], obs[9])
-        v, w = obs[5], obs[6]
+        x, y, th = (
+            obs[P2P["x_est"]],
+            obs[P2P["y_est"]],
+            math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
+        )
+        v, w = obs[P2P["speed"]], obs[P2P["yaw_rate"]]
         return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
 
     def _track(self, xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w):
@@ -330,8 +344,12 @@ class KanayamaPointToPose(ThesisPointToPose):
         t = (st["k"] + 0.5) * self.control_dt
         st["k"] += 1
         (xr, yr, thr, vr, wr, vdr, wdr), phase = self._reference_at(st, t)
-        x, y, th = obs[7], obs[8], math.atan2(obs[10], obs[9])
-        v, w = obs[5], obs[6]
+        x, y, th = (
+            obs[P2P["x_est"]],
+            obs[P2P["y_est"]],
+            math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
+        )
+        v, w = obs[P2P["speed"]], obs[P2P["yaw_rate"]]
         if phase != "path":  # turning on the spot or holding the goal: P regulation
             return self._track(xr, yr, thr, vr, wr, vdr, wdr, x, y, th, v, w)
         c, s = math.cos(th), math.sin(th)
@@ -408,14 +426,18 @@ class ThesisWallFollow(_Controller):
         convex corner). After ``hold_lost_s`` without a valid reading the wall counts as lost
         (and the next valid reading starts the estimate afresh).
         """
-        e, psi, valid = float(obs[3]), float(obs[4]), bool(obs[5] > 0.5)
+        e, psi, valid = (
+            float(obs[WF["wall_distance_error"]]),
+            float(obs[WF["wall_angle"]]),
+            bool(obs[WF["wall_seen"]] > 0.5),
+        )
         if not self.filter_sonar:
             return e, psi, valid
-        v, w, dt = float(obs[6]), float(obs[7]), self.control_dt
+        v, w, dt = float(obs[WF["speed"]]), float(obs[WF["yaw_rate"]]), self.control_dt
         est = st["est"]
         if est is not None:  # predict by odometry
             est = (est[0] - v * math.sin(est[1]) * dt, est[1] + w * dt)
-        raw = (float(obs[0]), float(obs[1]))
+        raw = (float(obs[WF["sonar_left_front"]]), float(obs[WF["sonar_left_rear"]]))
         fresh = raw != st["last_raw"]
         st["last_raw"] = raw
         # a pair whose wall angle is steeper than max_wall_angle_rad does not see one wall: at a
@@ -444,10 +466,10 @@ class ThesisWallFollow(_Controller):
         return est[0], est[1], True
 
     def _act(self, obs, st):
-        front = obs[2]
+        front = obs[WF["sonar_front"]]
         e, psi, valid = self._wall_estimate(obs, st)
-        v, w = obs[6], obs[7]
-        d_ref = obs[10]
+        v, w = obs[WF["speed"]], obs[WF["yaw_rate"]]
+        d_ref = obs[WF["reference_distance"]]
         st["seen"] = st["seen"] or valid
         f_turn = d_ref + self.corner_turn_radius_m - self.params.half_length_m + 0.3
         if front < f_turn or (st["turning"] and front < f_turn + 1.0):
@@ -499,9 +521,11 @@ class PolarPointToPose(_Controller):
         return {}
 
     def _act(self, obs, st):
-        gx, gy = obs[0], obs[1]  # goal in the robot frame
-        eth = math.atan2(obs[3], obs[2])  # goal heading - heading
-        v, w = obs[5], obs[6]
+        gx, gy = obs[P2P["goal_x_robot"]], obs[P2P["goal_y_robot"]]  # goal in the robot frame
+        eth = math.atan2(
+            obs[P2P["sin_heading_error"]], obs[P2P["cos_heading_error"]]
+        )  # goal heading - heading
+        v, w = obs[P2P["speed"]], obs[P2P["yaw_rate"]]
         rho = math.hypot(gx, gy)
         alpha = math.atan2(gy, gx)
         direction = 1.0

@@ -23,10 +23,14 @@ import numpy as np
 
 from ..dynamics import inverse_dynamics
 from ..params import THESIS_PARAMS, RobotParams
+from ..tasks.point_to_pose import PointToPoseTask
 from ..trajectories import FAMILIES, Plan, ReversedPath, SpinPath, task_bound
 from .baseline import _Controller, point_tracking_accel
 
 __all__ = ["TimeOptimalPointToPose", "DEFAULT_MARGIN"]
+
+#: observation indices by name (the tasks' layouts)
+P2P = PointToPoseTask.layout
 
 #: fraction of the torque limit and the tyre grip the plan may use (``benchmarks.margin_sweep``)
 DEFAULT_MARGIN = 0.95
@@ -117,16 +121,24 @@ class TimeOptimalPointToPose(_Controller):
         return st["plan"].paths
 
     def _initial_state(self, obs):
-        start = (float(obs[7]), float(obs[8]), math.atan2(obs[10], obs[9]))
-        goal = (float(obs[11]), float(obs[12]), float(obs[13]))
+        start = (
+            float(obs[P2P["x_est"]]),
+            float(obs[P2P["y_est"]]),
+            math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
+        )
+        goal = (float(obs[P2P["goal_x"]]), float(obs[P2P["goal_y"]]), float(obs[P2P["goal_theta"]]))
         return {"k": 0, "goal": goal, "plan": self.plan(start, goal)}
 
     def _act(self, obs, st):
         t = (st["k"] + 0.5) * self.control_dt  # torque held over the coming interval
         st["k"] += 1
         plan: Plan = st["plan"]
-        x, y, th = float(obs[7]), float(obs[8]), math.atan2(obs[10], obs[9])
-        v, w = float(obs[5]), float(obs[6])
+        x, y, th = (
+            float(obs[P2P["x_est"]]),
+            float(obs[P2P["y_est"]]),
+            math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
+        )
+        v, w = float(obs[P2P["speed"]]), float(obs[P2P["yaw_rate"]])
         t0 = t - 0.5 * self.control_dt  # now: the start of the coming interval
         if t0 < plan.duration:
             ref, k = plan.sample(t0)
