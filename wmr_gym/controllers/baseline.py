@@ -48,6 +48,22 @@ __all__ = ["ThesisPointToPose", "KanayamaPointToPose", "PolarPointToPose", "Thes
 
 #: observation indices by name (the tasks' layouts)
 P2P = PointToPoseTask.layout
+
+
+def estimated_pose(obs) -> tuple[float, float, float]:
+    """The dead-reckoned pose (x m, y m, theta rad) in a point-to-pose observation."""
+    return (
+        float(obs[P2P["x_est"]]),
+        float(obs[P2P["y_est"]]),
+        math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
+    )
+
+
+def goal_pose(obs) -> tuple[float, float, float]:
+    """The goal pose (x m, y m, theta rad) in a point-to-pose observation."""
+    return (float(obs[P2P["goal_x"]]), float(obs[P2P["goal_y"]]), float(obs[P2P["goal_theta"]]))
+
+
 WF = WallFollowTask.layout
 
 
@@ -220,12 +236,7 @@ class ThesisPointToPose(_Controller):
         return res
 
     def _initial_state(self, obs):
-        start = (
-            float(obs[P2P["x_est"]]),
-            float(obs[P2P["y_est"]]),
-            math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
-        )
-        goal = (float(obs[P2P["goal_x"]]), float(obs[P2P["goal_y"]]), float(obs[P2P["goal_theta"]]))
+        start, goal = estimated_pose(obs), goal_pose(obs)
         h0, h1, spin, spin2 = self.plan_spins(start, goal)
         st = {"k": 0, "start": start, "spin": spin, "spin2": spin2}
         st["spin_sign"] = math.copysign(1.0, h0 - start[2])

@@ -25,7 +25,7 @@ from ..dynamics import inverse_dynamics
 from ..params import THESIS_PARAMS, RobotParams
 from ..tasks.point_to_pose import PointToPoseTask
 from ..trajectories import FAMILIES, Plan, ReversedPath, SpinPath, task_bound
-from .baseline import _Controller, point_tracking_accel
+from .baseline import _Controller, estimated_pose, goal_pose, point_tracking_accel
 
 __all__ = ["TimeOptimalPointToPose", "DEFAULT_MARGIN"]
 
@@ -121,12 +121,7 @@ class TimeOptimalPointToPose(_Controller):
         return st["plan"].paths
 
     def _initial_state(self, obs):
-        start = (
-            float(obs[P2P["x_est"]]),
-            float(obs[P2P["y_est"]]),
-            math.atan2(obs[P2P["sin_theta_est"]], obs[P2P["cos_theta_est"]]),
-        )
-        goal = (float(obs[P2P["goal_x"]]), float(obs[P2P["goal_y"]]), float(obs[P2P["goal_theta"]]))
+        start, goal = estimated_pose(obs), goal_pose(obs)
         return {"k": 0, "goal": goal, "plan": self.plan(start, goal)}
 
     def _act(self, obs, st):
