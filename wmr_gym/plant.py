@@ -53,6 +53,7 @@ import pymunk.batch as pb
 from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_prepared
 from .params import RobotParams
 from .robot import RobotModel
+from .scalar import ScalarMath
 from .world import World
 
 __all__ = [
@@ -118,19 +119,6 @@ class ParamsBatch:
     if TYPE_CHECKING:  # every name in NAMES is an array attribute
 
         def __getattr__(self, name: str) -> np.ndarray: ...
-
-
-class _Scalar:
-    """The handful of array functions the sub-step kernel needs, on plain floats (N = 1)."""
-
-    cos = staticmethod(math.cos)
-    sin = staticmethod(math.sin)
-    abs = staticmethod(abs)
-    copysign = staticmethod(math.copysign)
-
-    @staticmethod
-    def where(cond, a, b):
-        return a if cond else b
 
 
 def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt):
@@ -490,7 +478,7 @@ class BatchPlant:
             vx, vy = body.velocity
             w = body.angular_velocity
             vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
-                _Scalar, model, th, vx, vy, w, c1, c2, dt
+                ScalarMath, model, th, vx, vy, w, c1, c2, dt
             )
             a1 += d1
             a2 += d2

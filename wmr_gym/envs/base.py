@@ -52,6 +52,7 @@ from .core import (
     EnvConfig,
     RendererOwner,
     Sim,
+    real_array,
 )
 
 __all__ = [
@@ -106,19 +107,6 @@ def observation_row(obs: Any, i: int) -> Any:
     if isinstance(obs, dict):
         return {k: v[i] for k, v in obs.items()}
     return obs[i]
-
-
-def _real_array(value: Any, shape: tuple[int, ...], name: str, what: str) -> np.ndarray:
-    """The one rule for actions: an array of real numbers (ints or floats; not bools, complex
-    numbers, strings or masked arrays) of exactly ``shape``, as float64."""
-    if isinstance(value, np.ma.MaskedArray):
-        raise ValueError(f"{name} must be a plain array of real numbers, got a masked array")
-    a = np.asarray(value)
-    if a.shape != shape:
-        raise ValueError(f"{name} must have shape {what}, got shape {a.shape}")
-    if a.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must hold real numbers, got dtype {a.dtype}")
-    return a.astype(np.float64)
 
 
 def _plain(x: Any) -> Any:
@@ -197,7 +185,7 @@ class WMREnv(RendererOwner, gym.Env):
     def step(self, action):
         if not self._started:
             raise gym.error.ResetNeeded("call reset() before step()")
-        a = _real_array(action, (2,), "action", "(2,) (left, right)")
+        a = real_array(action, (2,), "action", "(2,) (left, right)")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()!r}")
         sim = self.sim

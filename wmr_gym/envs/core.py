@@ -55,6 +55,19 @@ def _integer_option(name: str, value: Any, low: int, high: int) -> int:
     return int(v)
 
 
+def real_array(value: Any, shape: tuple[int, ...], name: str, what: str) -> np.ndarray:
+    """The one rule for actions: an array of real numbers (ints or floats; not bools, complex
+    numbers, strings or masked arrays) of exactly ``shape``, as float64."""
+    if isinstance(value, np.ma.MaskedArray):
+        raise ValueError(f"{name} must be a plain array of real numbers, got a masked array")
+    a = np.asarray(value)
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {what}, got shape {a.shape}")
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must hold real numbers, got dtype {a.dtype}")
+    return a.astype(np.float64)
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """The options of every WMR env, checked (see :mod:`wmr_gym.envs.base` for the table)."""
@@ -301,9 +314,7 @@ class Sim:
     def check_actions(self, actions: Any) -> tuple[np.ndarray, np.ndarray]:
         """Actions (N, 2) as float64 clipped to [-1, 1], and which were clipped (N,). Non-finite
         actions raise ``ValueError``."""
-        from .base import _real_array
-
-        a = _real_array(actions, (self.n, 2), "actions", f"({self.n}, 2) (left, right per robot)")
+        a = real_array(actions, (self.n, 2), "actions", f"({self.n}, 2) (left, right per robot)")
         if not np.all(np.isfinite(a)):
             bad = int(np.argwhere(~np.all(np.isfinite(a), axis=1))[0, 0])
             raise ValueError(f"action of robot {bad} must be finite, got {a[bad].tolist()!r}")
