@@ -1,7 +1,7 @@
 """Steps per second of each wmr_gym env beside CartPole-v1, measured in the same run.
 
     python -m benchmarks.step_rate [--steps 3000] [--rounds 5] [--vector-n 1 16 64 256]
-        [--json PATH]
+        [--numpy] [--json PATH]
 
 Each round times ``--steps`` steps of every single env (gym.make with its default wrappers,
 seeded random actions at 0.3 of full torque, resets included) and ``--vector-steps`` steps of
@@ -10,6 +10,11 @@ sensors, rewards and autoreset) at each N of ``--vector-n``, beside CartPole-v1'
 vector env at the same N, in turn, so that a noisy shared machine slows all of them alike. The
 tables report medians over rounds: single-env step time and its ratio to CartPole's, and vector
 env-steps/s (N sub-env steps per vector step) with the ratio of CartPole's to ours.
+
+With numba installed (``pip install wmr-gym[fast]``) the plant's sub-step and the geometry
+queries run compiled (:mod:`wmr_gym._kernels`); ``--numpy`` adds a row per env with them
+switched off (the NumPy/Python paths that run without numba), timed in the same rounds. The
+kernels are compiled before the first round, so no round pays for it.
 """
 
 from __future__ import annotations
@@ -19,10 +24,23 @@ import json
 import platform
 import statistics
 import time
+from contextlib import contextmanager
 
 import gymnasium as gym
 
 import wmr_gym
+from wmr_gym import _kernels
+
+
+@contextmanager
+def kernels(on: bool):
+    """The compiled loops on (if numba is installed) or off, for the code inside."""
+    before = _kernels.NUMBA
+    _kernels.NUMBA = before and on
+    try:
+        yield
+    finally:
+        _kernels.NUMBA = before
 
 
 def time_steps(env_id: str, steps: int, seed: int = 0, **kwargs) -> float:
@@ -65,6 +83,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--vector-n", type=int, nargs="*", default=[1, 16, 64, 256])
     ap.add_argument("--vector-steps", type=int, default=100, help="vector steps per round")
+    ap.add_argument(
+        "--numpy", action="store_true", help="also time each env without the compiled loops"
+    )
     ap.add_argument("--json", type=str, default=None, help="write the results here")
     args = ap.parse_args(argv)
     if args.steps < 1 or args.rounds < 1 or args.vector_steps < 1:
@@ -74,27 +95,46 @@ def main(argv: list[str] | None = None) -> dict:
         )
     if any(n < 1 for n in args.vector_n):
         ap.error(f"--vector-n must be positive, got {args.vector_n}")
+    from agents.common import check_output_file
+
+    if args.json and (problem := check_output_file(args.json, "--json")):
+        ap.error(problem)  # before the rounds, not after them
     # (label, env id, kwargs): the defaults, and each env with a coarser physics step (2
     # sub-steps per control step instead of 5), the knob that trades accuracy for speed
-    configs = [("CartPole-v1", "CartPole-v1", {})]
+    # (label, env id, kwargs, compiled loops on): the defaults, and each env with a coarser
+    # physics step (2 sub-steps per control step instead of 5), the knob that trades accuracy
+    # for speed; with --numpy, each default env again without the compiled loops
+    variants = [("", True)] + ([(" (NumPy)", False)] if args.numpy and _kernels.NUMBA else [])
+    configs = [("CartPole-v1", "CartPole-v1", {}, True)]
     for env_id in wmr_gym.ENV_IDS:
-        configs.append((env_id, env_id, {}))
-        configs.append((f"{env_id} (physics_dt=0.025)", env_id, {"physics_dt": 0.025}))
+        configs += [(env_id + tag, env_id, {}, on) for tag, on in variants]
+        configs.append((f"{env_id} (physics_dt=0.025)", env_id, {"physics_dt": 0.025}, True))
     ids = [c[0] for c in configs]
     samples: dict[str, list[float]] = {i: [] for i in ids}
-    vec_ids = ["CartPole-v1", *wmr_gym.ENV_IDS]
+    vec_cfg = [("CartPole-v1", "CartPole-v1", True)] + [
+        (env_id + tag, env_id, on) for env_id in wmr_gym.ENV_IDS for tag, on in variants
+    ]
+    vec_ids = [c[0] for c in vec_cfg]
     vec: dict[tuple[str, int], list[float]] = {(e, n): [] for e in vec_ids for n in args.vector_n}
+    if _kernels.NUMBA:  # compile before timing
+        _kernels.plant_substep()
+        for env_id in wmr_gym.ENV_IDS:
+            time_steps(env_id, 20)
+            time_vector_steps(env_id, 2, 5)
     for _ in range(args.rounds):
-        for label, env_id, kw in configs:
-            samples[label].append(time_steps(env_id, args.steps, **kw))
+        for label, env_id, kw, on in configs:
+            with kernels(on):
+                samples[label].append(time_steps(env_id, args.steps, **kw))
         for n in args.vector_n:
-            for env_id in vec_ids:
-                vec[(env_id, n)].append(time_vector_steps(env_id, n, args.vector_steps))
+            for label, env_id, on in vec_cfg:
+                with kernels(on):
+                    vec[(label, n)].append(time_vector_steps(env_id, n, args.vector_steps))
     med = {i: statistics.median(v) for i, v in samples.items()}
     base = med["CartPole-v1"]
     print(
         f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
-        f"python {platform.python_version()}, {args.rounds} rounds x {args.steps} steps"
+        f"python {platform.python_version()}, {args.rounds} rounds x {args.steps} steps, "
+        f"compiled loops (numba): {'on' if _kernels.NUMBA else 'off (not installed)'}"
     )
     print("| env | median step (us) | steps/s | x CartPole step time |")
     print("|---|---|---|---|")
@@ -133,6 +173,7 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"| {env_id} | {n} | {rate:,.0f} | {cart / rate:.1f} |")
     out = {
         "machine": platform.platform(),
+        "numba": _kernels.NUMBA,
         "rounds": args.rounds,
         "steps": args.steps,
         "vector_steps": args.vector_steps,

@@ -493,7 +493,8 @@ def _forward_scalar(p, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
     det = a11 * a22 - a12 * a21
     vdot = (a22 * b1 - a12 * b2) / det
     wdot = (a11 * b2 - a21 * b1) / det
-    f = [a + bv * vdot + bw * wdot for a, bv, bw in zip(c0, cv, cw, strict=True)]
+    # (no strict=: numba compiles this function for the plant, wmr_gym._kernels)
+    f = [a + bv * vdot + bw * wdot for a, bv, bw in zip(c0, cv, cw)]  # noqa: B905
     return vdot, wdot, ContactSolution(f[0], f[1], f[2], f[3], f[4], f[4], f[5], f[6], f[7], f[8])
 
 

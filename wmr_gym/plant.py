@@ -50,6 +50,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from . import _kernels
 from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_prepared
 from .params import RobotParams
 from .robot import RobotModel
@@ -111,10 +112,20 @@ class ParamsBatch:
         self.n = len(params)
         for name in self.NAMES:
             setattr(self, name, np.array([getattr(p, name) for p in params], dtype=float))
+        self._matrix: np.ndarray | None = None  # matrix(), built on demand
 
     def set(self, i: int, p: RobotParams) -> None:
         for name in self.NAMES:
             getattr(self, name)[i] = getattr(p, name)
+        self._matrix = None
+
+    def matrix(self) -> np.ndarray:
+        """The parameters as one array (N, len(NAMES)), columns in ``NAMES`` order (what the
+        compiled sub-step, :func:`wmr_gym._kernels.plant_substep`, reads)."""
+        m = self._matrix
+        if m is None:
+            m = self._matrix = np.column_stack([getattr(self, k) for k in self.NAMES])
+        return m
 
     if TYPE_CHECKING:  # every name in NAMES is an array attribute
 
@@ -206,12 +217,21 @@ class BatchPlant:
         self.space = space
         self.bodies: list[pymunk.Body] = []
         self._id_to_index: dict[int, int] = {}
+        self._robot_ids = np.zeros(self.n, dtype=np.uintp)  # robot i's body id
         for i in range(self.n):
             self._new_body(i, params)
         self.wall_shapes: list[list[pymunk.Segment]] = [[] for _ in range(self.n)]
         self.worlds: list[World | None] = [None] * self.n
         self._buf = pb.Buffer()
-        self._lay_state = pb.get_body_layout(_STATE_FIELDS)
+        lay = pb.get_body_layout(_STATE_FIELDS)
+        # the state record's float stride and the columns of x, y, angle, vx, vy, w
+        pos, vel = lay[pb.BodyFields.POSITION][0], lay[pb.BodyFields.VELOCITY][0]
+        self._state_cols = (
+            lay.float_stride,
+            [pos, pos + 1, lay[pb.BodyFields.ANGLE][0], vel, vel + 1],
+            lay[pb.BodyFields.ANGULAR_VELOCITY][0],
+        )
+        self._cols6 = np.array([*self._state_cols[1], self._state_cols[2]], dtype=np.int64)
         flay = pb.get_body_layout(_FORCE_FIELDS)
         # one spare record: the static body, listed once it holds wall shapes (force ignored)
         self._force_rec = np.zeros((self.n + 1, flay.float_stride))
@@ -245,6 +265,7 @@ class BatchPlant:
         self.lateral_slip_m_per_s = np.zeros(self.n)
         self.traction_exceeds_friction = np.zeros(self.n, dtype=bool)
         self.normal_loads_n = np.tile(np.array(params.rest_normal_loads_n), (self.n, 1))
+        self._out1 = np.empty(13)  # the compiled one-robot sub-step's output
         self.torque_min_nm = np.full(self.n, params.motor_torque_min_nm)
         self.torque_max_nm = np.full(self.n, params.motor_torque_max_nm)
         self._read_state()
@@ -269,6 +290,7 @@ class BatchPlant:
             self.bodies.append(body)
         self.space.add(body, shape)
         self._id_to_index[body.id] = i
+        self._robot_ids[i] = body.id
         return body
 
     def _map_records(self) -> None:
@@ -278,8 +300,11 @@ class BatchPlant:
         buf.clear()
         pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, buf)
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)[: self.n]
-        order = np.array([self._id_to_index.get(int(b), -1) for b in ids])
-        if sorted(order.tolist()) != list(range(self.n)):
+        robot_ids = self._robot_ids
+        sorter = np.argsort(robot_ids)
+        at = np.minimum(np.searchsorted(robot_ids, ids, sorter=sorter), self.n - 1)
+        order = sorter[at]
+        if not (np.array_equal(robot_ids[order], ids) and len(np.unique(order)) == self.n):
             raise RuntimeError("BatchPlant: pymunk did not list the robot bodies first")
         self._order = order  # record k holds robot _order[k]
         self._inverse = np.argsort(order)  # robot i is record _inverse[i]
@@ -386,6 +411,7 @@ class BatchPlant:
         self.__dict__.update(state)
         self._buf, self._set_buf = pb.Buffer(), pb.Buffer()
         self._id_to_index = {b.id: i for i, b in enumerate(self.bodies)}
+        self._robot_ids = np.array([b.id for b in self.bodies], dtype=np.uintp)
         self._map_records()
 
     # ------------------------------------------------------------------------------------------
@@ -422,6 +448,8 @@ class BatchPlant:
         self.time_s += n_substeps * self.dt
 
     def _step_batched(self, n_substeps: int) -> None:
+        if _kernels.NUMBA:
+            return self._step_compiled(n_substeps)
         dt, space = self.dt, self.space
         model = RobotModel(self.params, self.weights, self.radius_right_m, self.radius_left_m)
         t1, t2 = self.applied_torque_nm[:, 0], self.applied_torque_nm[:, 1]
@@ -451,6 +479,38 @@ class BatchPlant:
         self._diagnostics(skid_any, lat, sol, trac)
         self.castor_lifted = lift_any
 
+    def _step_compiled(self, n_substeps: int) -> None:
+        """:meth:`_step_batched` with the dynamics of all robots in one compiled loop over
+        :func:`_substep` (:func:`wmr_gym._kernels.plant_substep`; tested equal)."""
+        kernel = _kernels.plant_substep()[0]
+        dt, space = self.dt, self.space
+        p = self.params.matrix()
+        wts = np.array(self.weights, dtype=float)
+        r1, r2 = np.ascontiguousarray(self.radii_m[:, 0]), np.ascontiguousarray(self.radii_m[:, 1])
+        t1 = np.ascontiguousarray(self.applied_torque_nm[:, 0])
+        t2 = np.ascontiguousarray(self.applied_torque_nm[:, 1])
+        out = np.empty((self.n, 13))
+        skid_any = np.zeros(self.n, dtype=bool)
+        lift_any = np.zeros(self.n, dtype=bool)
+        fc, tc = self._force_cols
+        rec = self._force_rec
+        fx = (self.mass, self.inertia, rec, self._inverse, fc, tc, self.wheel_angle_rad)
+        fx_all = (*fx, skid_any, lift_any)
+        for _ in range(n_substeps):
+            kernel(
+                p, wts, r1, r2, self.pose, self.velocity_world, self.w_rad_per_s, t1, t2, dt,
+                out, fx_all,
+            )  # fmt: skip
+            self._set_buf.set_float_buf(rec.reshape(-1))
+            pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
+            space.step(dt)
+            self._read_state()
+        self.skidding = skid_any
+        self.castor_lifted = lift_any
+        self.lateral_slip_m_per_s = out[:, 6].copy()
+        self.traction_exceeds_friction = out[:, 11] > 0.0
+        self.normal_loads_n = out[:, 7:11].copy()
+
     def _step_scalar(self, tau_right_nm: Any, tau_left_nm: Any, n_substeps: int) -> None:
         """N = 1 in plain floats (NumPy's per-call cost would dominate a single robot)."""
         t1, t2 = (
@@ -473,17 +533,27 @@ class BatchPlant:
         a1, a2 = float(self.wheel_angle_rad[0, 0]), float(self.wheel_angle_rad[0, 1])
         m, iz = body.mass, body.moment
         skid_any = lift_any = False
+        compiled = _kernels.plant_substep()[1] if _kernels.NUMBA else None
+        if compiled is not None:
+            prow, wts, out = self.params.matrix()[0:1], np.array(self.weights, float), self._out1
+            r1, r2 = self.radii_m[0].tolist()
         for _ in range(n_substeps):
             th = body.angle
             vx, vy = body.velocity
             w = body.angular_velocity
-            vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
-                ScalarMath, model, th, vx, vy, w, c1, c2, dt
-            )
+            if compiled is not None:  # the same _substep, compiled (wmr_gym._kernels)
+                compiled(prow, wts, r1, r2, th, vx, vy, w, c1, c2, dt, out)
+                vxn, vyn, wn, d1, d2, skid_f, lat, *loads, trac_f, _ = out.tolist()
+                skid, trac = skid_f > 0.0, trac_f > 0.0
+            else:
+                vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
+                    ScalarMath, model, th, vx, vy, w, c1, c2, dt
+                )
+                loads = [sol.n_right, sol.n_left, sol.n_front, sol.n_rear]
             a1 += d1
             a2 += d2
             skid_any = skid_any or skid
-            lift_any = lift_any or sol.n_front < 0.0 or sol.n_rear < 0.0
+            lift_any = lift_any or loads[2] < 0.0 or loads[3] < 0.0
             body.force = (m * (vxn - vx) / dt, m * (vyn - vy) / dt)
             body.torque = iz * (wn - w) / dt
             space.step(dt)
@@ -502,7 +572,7 @@ class BatchPlant:
         self.castor_lifted[0] = lift_any
         self.lateral_slip_m_per_s[0] = lat
         self.traction_exceeds_friction[0] = trac
-        self.normal_loads_n[0] = (sol.n_right, sol.n_left, sol.n_front, sol.n_rear)
+        self.normal_loads_n[0] = loads
 
     def _diagnostics(self, skid, lat, sol, trac) -> None:
         self.skidding = np.asarray(skid, dtype=bool).reshape(self.n)
@@ -534,13 +604,18 @@ class BatchPlant:
         buf = self._buf
         buf.clear()
         pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
-        lay = self._lay_state
-        rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, lay.float_stride)
+        stride, cols, wcol = self._state_cols
+        rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, stride)
+        if _kernels.NUMBA:
+            w, v = np.empty(self.n), np.empty(self.n)  # new arrays, as below
+            _kernels.read_state(
+                rec, self._inverse, self._cols6, self.origin, self.dt, self.pose,
+                self.velocity_world, w, v,
+            )  # fmt: skip
+            self.w_rad_per_s, self.v_m_per_s = w, v
+            return
         rec = rec[self._inverse]  # robot order (drops the static body's record)
-        pos = rec[:, lay[pb.BodyFields.POSITION][0] : lay[pb.BodyFields.POSITION][0] + 2]
-        th = rec[:, lay[pb.BodyFields.ANGLE][0]]
-        vel = rec[:, lay[pb.BodyFields.VELOCITY][0] : lay[pb.BodyFields.VELOCITY][0] + 2]
-        w = rec[:, lay[pb.BodyFields.ANGULAR_VELOCITY][0]]
+        pos, th, vel, w = rec[:, cols[0:2]], rec[:, cols[2]], rec[:, cols[3:5]], rec[:, wcol]
         self.pose[:, :2] = pos - self.origin
         self.pose[:, 2] = th
         self.velocity_world[:] = vel

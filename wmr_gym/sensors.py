@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _kernels
 from .kinematics import dead_reckoning_step
 from .params import RobotParams
 from .robot import RobotModel
@@ -146,6 +147,7 @@ class SonarBatch:
         self.max_range_m, self.min_range_m = col("max_range_m"), col("min_range_m")
         self._cos_inc = np.cos(col("max_incidence_rad"))[self._owner]
         self._ray_max = self.max_range_m[self._owner]
+        self._bounds = np.append(self._first, len(self._owner)).astype(np.int64)
         self.noise_std_m, self.period_s = col("noise_std_m"), col("update_period_s")
         self.dropout_prob, self.random_prob = col("dropout_prob"), col("random_reading_prob")
         # the same numbers as plain lists, for the one-robot path
@@ -168,6 +170,19 @@ class SonarBatch:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Noise-free ranges (M, K) in m (max range where no echo) and echo points (M, K, 2) of
         the robots ``rows`` (indices, default all) at ``poses`` (M, 3)."""
+        if _kernels.NUMBA and hasattr(walls, "_arrays"):  # one compiled loop (wmr_gym._kernels)
+            return _kernels.sonar_ranges(
+                np.ascontiguousarray(poses, dtype=float),
+                walls._rows(rows),
+                self._mx,
+                self._my,
+                self._angle,
+                self._ray_max,
+                self._cos_inc,
+                self._bounds,
+                self.max_range_m,
+                *walls._arrays,
+            )
         x, y, th = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
         c, s = np.cos(th), np.sin(th)
         origin = np.stack([x + c * self._mx - s * self._my, y + s * self._mx + c * self._my], -1)
@@ -201,7 +216,7 @@ class SonarBatch:
     ) -> np.ndarray:
         """Read every sonar whose update is due (of the robots in ``rows``, a mask, default all),
         with noise, dropouts and random readings drawn from ``rng``; returns all ranges (N, K)."""
-        if self.n == 1 and hasattr(walls, "segment_query"):
+        if self.n == 1 and (hasattr(walls, "segment_query") or _kernels.NUMBA):
             return self._update_one(float(time_s[0]), poses[0], walls, rng, rows)
         due = time_s[:, None] + 1e-9 >= self.next_update_s
         if rows is not None:
@@ -229,20 +244,15 @@ class SonarBatch:
         self.echo[idx] = np.where(due[..., None], echo, self.echo[idx])
         return self.ranges_m
 
-    def _update_one(self, t: float, pose: np.ndarray, plant: Any, rng, rows) -> np.ndarray:
-        """:meth:`update` for one robot on plain numbers, with the plant's pymunk queries
-        (the same rays, echoes and random draws as the batched path; tested equal)."""
-        if rows is not None and not rows[0]:
-            return self.ranges_m
-        nxt = self.next_update_s[0]
-        due = [t + 1e-9 >= float(nxt[k]) for k in range(len(self.specs))]
-        if not any(due):
-            return self.ranges_m
-        x, y, th = (float(c) for c in pose)
-        c, s = math.cos(th), math.sin(th)
+    def _cast_one(
+        self, pose: np.ndarray, plant: Any
+    ) -> tuple[list[float], list[tuple[float, float] | None]]:
+        """Robot 0's noise-free ranges and echo points by the plant's pymunk ray queries."""
         k_n = len(self.specs)
         ranges: list[float] = [0.0] * k_n
         echo: list[tuple[float, float] | None] = [None] * k_n
+        x, y, th = (float(c) for c in pose)
+        c, s = math.cos(th), math.sin(th)
         bounds = list(self._first) + [len(self._owner)]
         for k in range(k_n):
             best, point = math.inf, None
@@ -259,6 +269,25 @@ class SonarBatch:
             heard = best < math.inf
             ranges[k] = best if heard else float(self.max_range_m[k])
             echo[k] = point
+        return ranges, echo
+
+    def _update_one(self, t: float, pose: np.ndarray, plant: Any, rng, rows) -> np.ndarray:
+        """:meth:`update` for one robot on plain numbers, with the plant's pymunk queries or
+        the compiled loop (the same rays, echoes and random draws as the batched path; tested
+        equal)."""
+        if rows is not None and not rows[0]:
+            return self.ranges_m
+        nxt = self.next_update_s[0]
+        due = [t + 1e-9 >= float(nxt[k]) for k in range(len(self.specs))]
+        if not any(due):
+            return self.ranges_m
+        k_n = len(self.specs)
+        if hasattr(plant, "segment_query"):
+            ranges, echo = self._cast_one(pose, plant)
+        else:  # a WallBatch: the compiled loop
+            rk, ek = self.true_ranges(pose[None], plant)
+            ranges = rk[0].tolist()
+            echo = [None if math.isnan(p[0]) else (p[0], p[1]) for p in ek[0].tolist()]
         shape = (1, k_n)
         noise = rng.standard_normal(shape)[0].tolist() if self._noisy else None
         u = rng.random((3,) + shape)[:, 0].tolist() if self._dropouts else None

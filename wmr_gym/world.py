@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernels
+
 __all__ = [
     "World",
     "PathTracker",
@@ -272,6 +274,15 @@ class WallBatch:
         self._ax, self._ay = self.a[..., 0].copy(), self.a[..., 1].copy()
         self._bx, self._by = self.b[..., 0].copy(), self.b[..., 1].copy()
         self._ux, self._uy = self.u[..., 0].copy(), self.u[..., 1].copy()
+        #: the compiled kernels' wall arguments (wmr_gym._kernels), in their order
+        self._arrays = (
+            self._ax, self._ay, self._bx, self._by, self._ux, self._uy,
+            self.length, self.valid, self.radius,
+        )  # fmt: skip
+        self._all_rows = np.arange(self.n)
+
+    def _rows(self, rows: np.ndarray | None) -> np.ndarray:
+        return self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
 
     def set(self, i: int, world: World | None) -> None:
         """Row ``i`` becomes ``world``'s walls (``None``: no walls)."""
@@ -305,6 +316,11 @@ class WallBatch:
         hit within ``max_range_m``) and the cosine of the incidence angle at the hit,
         ``-direction . normal`` (M, R), with ``normal`` the surface's outward unit normal there.
         """
+        if _kernels.NUMBA:
+            reach = np.broadcast_to(np.asarray(max_range_m, dtype=float), origin.shape[1:2])
+            return _kernels.raycast(
+                origin, direction, np.ascontiguousarray(reach), self._rows(rows), *self._arrays
+            )
         sel = slice(None) if rows is None else rows
         ox, oy = origin[..., 0:1], origin[..., 1:2]  # (M, R, 1)
         dx, dy = direction[..., 0:1], direction[..., 1:2]
@@ -342,6 +358,11 @@ class WallBatch:
     ) -> np.ndarray:
         """Smallest gap (m) between points (M, P, 2) and any wall surface of their world (the
         worlds ``rows``, default all N), in [0, ``max_distance_m``]; shape (M,)."""
+        if _kernels.NUMBA:
+            a = self._arrays
+            return _kernels.clearance(
+                points, float(max_distance_m), self._rows(rows), a[0], a[1], *a[4:]
+            )
         sel = slice(None) if rows is None else rows
         rx = points[..., 0:1] - self._ax[sel, None]  # (M, P, S)
         ry = points[..., 1:2] - self._ay[sel, None]

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _kernels
 from ..params import THESIS_PARAMS, RobotParams
 from ..plant import BatchPlant, action_order, wheels_from_action
 from ..sensors import EncoderBatch, SonarBatch
@@ -241,10 +242,11 @@ class Sim:
         base = config.base_params
         self.plant = BatchPlant(n, base, config.physics_dt)
         self.walls = WallBatch(n)
-        # ray casts and clearances: pymunk's queries for a few robots (C, one call per ray),
-        # NumPy over all robots at once for many; the two are tested equal
+        # ray casts and clearances: compiled loops over the wall arrays when numba is installed
+        # (wmr_gym._kernels); else pymunk's queries for a few robots (C, one call per ray) and
+        # NumPy over all robots at once for many; all are tested equal
         self.geometry: BatchPlant | WallBatch = (
-            self.plant if n <= PYMUNK_QUERIES_UP_TO else self.walls
+            self.plant if n <= PYMUNK_QUERIES_UP_TO and not _kernels.NUMBA else self.walls
         )
         specs = task.sonar_specs(base)
         k = config.sensor_noise

@@ -1,0 +1,379 @@
+"""Compiled loops for the geometry queries of many robots (optional: ``pip install wmr-gym[fast]``).
+
+With `numba <https://numba.pydata.org>`_ installed, the sonars' ray casts and the body's wall
+clearance of N robots run as one compiled loop each (per robot, per ray, per wall) instead of a
+few dozen NumPy calls on (N, rays, walls) arrays, whose per-call overhead dominates at the batch
+sizes RL uses. Without numba (or with the environment variable ``WMR_GYM_NUMBA=0`` set before
+``wmr_gym`` is imported) the NumPy code in :mod:`wmr_gym.world` and :mod:`wmr_gym.sensors` runs
+instead; the tests check that both give the same numbers (to rounding: NumPy's vectorised
+``sin``/``cos`` may differ from the C library's in the last bit).
+
+The kernels take the padded wall arrays of :class:`wmr_gym.world.WallBatch` and compute exactly
+what its NumPy methods compute, in the same operation order: each wall a capsule (a segment with
+radius = half the wall thickness, as the pymunk plant's ``Segment`` shapes are), the first
+surface a ray meets, the cosine of the incidence there, and ties between walls broken towards
+the lower wall index as :func:`numpy.argmin` does. Compiled code is cached on disk
+(``cache=True``), so the compile cost (a few seconds) is paid once per installation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import numpy as np
+
+__all__ = ["NUMBA", "sonar_ranges", "clearance", "raycast", "plant_substep", "read_state"]
+
+NUMBA = False
+if os.environ.get("WMR_GYM_NUMBA", "1") != "0":
+    try:
+        import numba
+
+        NUMBA = True
+    except ImportError:  # the NumPy paths serve
+        pass
+
+
+def _njit(fn: Any) -> Any:
+    if not NUMBA:
+        return fn
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+
+
+@_njit
+def _ray_capsule(ox, oy, dx, dy, ax, ay, bx, by, ux, uy, length, r):
+    """First hit of the unit ray (ox, oy) + t (dx, dy) on the capsule of radius ``r`` around
+    the segment a-b (unit direction u, ``length``): (t, cosine of incidence); t = inf if none.
+    The cosine is the faces' one when nothing is hit (WallBatch.raycast's convention)."""
+    rx, ry = ox - ax, oy - ay
+    h = rx * -uy + ry * ux  # signed height of the origin over the segment line
+    dn = dx * -uy + dy * ux
+    side = 1.0 if h >= 0 else -1.0
+    best = math.inf
+    cos_inc = -side * dn
+    if side * dn < 0:
+        t = (side * r - h) / dn  # to the face on the origin's side
+        along = rx * ux + ry * uy + t * (dx * ux + dy * uy)
+        if t >= 0 and along >= 0 and along <= length:
+            best = t
+    for cap in range(2):
+        if cap == 0:
+            cx, cy = rx, ry
+        else:
+            cx, cy = ox - bx, oy - by
+        # end cap: |c + t d|^2 = r^2, smallest root >= 0; there -d.n = -(c.d + t) / r
+        bq = cx * dx + cy * dy
+        disc = bq * bq - (cx * cx + cy * cy - r * r)
+        if disc >= 0:
+            t = -bq - math.sqrt(disc)
+            if t >= 0 and t < best:
+                best = t
+                cos_inc = -(bq + t) / r
+    return best, cos_inc
+
+
+@_njit
+def _first_hit(ox, oy, dx, dy, w, ax, ay, bx, by, ux, uy, length, valid, radius):
+    """(distance, cosine) of the first wall of world ``w`` the ray meets (distance inf: none)."""
+    r = radius[w, 0]
+    dist, cos_best = math.inf, 0.0
+    first = True
+    for s in range(ax.shape[1]):
+        t, c = _ray_capsule(
+            ox,
+            oy,
+            dx,
+            dy,
+            ax[w, s],
+            ay[w, s],
+            bx[w, s],
+            by[w, s],
+            ux[w, s],
+            uy[w, s],
+            length[w, s],
+            r,
+        )
+        if not valid[w, s]:
+            t = math.inf
+        if first or t < dist:  # argmin: the first of equal minima
+            dist, cos_best = t, c
+            first = False
+    return dist, cos_best
+
+
+@_njit
+def raycast(origin, direction, max_range, rows, ax, ay, bx, by, ux, uy, length, valid, radius):
+    """:meth:`wmr_gym.world.WallBatch.raycast` for rays (M, R, 2) of the worlds ``rows`` (M,)."""
+    m, nr = origin.shape[0], origin.shape[1]
+    dist = np.empty((m, nr))
+    cos_inc = np.empty((m, nr))
+    for j in range(m):
+        w = rows[j]
+        for k in range(nr):
+            d, c = _first_hit(
+                origin[j, k, 0],
+                origin[j, k, 1],
+                direction[j, k, 0],
+                direction[j, k, 1],
+                w,
+                ax,
+                ay,
+                bx,
+                by,
+                ux,
+                uy,
+                length,
+                valid,
+                radius,
+            )
+            dist[j, k] = d if d <= max_range[k] else math.inf
+            cos_inc[j, k] = c
+    return dist, cos_inc
+
+
+@_njit
+def sonar_ranges(
+    poses,
+    rows,
+    mx,
+    my,
+    angle,
+    ray_max,
+    cos_min,
+    bounds,
+    max_range,
+    ax,
+    ay,
+    bx,
+    by,
+    ux,
+    uy,
+    length,
+    valid,
+    radius,
+):
+    """:meth:`wmr_gym.sensors.SonarBatch.true_ranges` fused with the ray casts: noise-free
+    ranges (M, K) and echo points (M, K, 2) of the robots at ``poses`` (M, 3) in the worlds
+    ``rows``; sonar k owns the rays ``bounds[k]:bounds[k + 1]``."""
+    m, nk = poses.shape[0], bounds.shape[0] - 1
+    ranges = np.empty((m, nk))
+    echo = np.full((m, nk, 2), np.nan)
+    for j in range(m):
+        x, y, th = poses[j, 0], poses[j, 1], poses[j, 2]
+        c, s = math.cos(th), math.sin(th)
+        w = rows[j]
+        for k in range(nk):
+            best, bx_, by_ = math.inf, 0.0, 0.0
+            for q in range(bounds[k], bounds[k + 1]):
+                ox = x + c * mx[q] - s * my[q]
+                oy = y + s * mx[q] + c * my[q]
+                a = th + angle[q]
+                dx, dy = math.cos(a), math.sin(a)
+                d, ci = _first_hit(ox, oy, dx, dy, w, ax, ay, bx, by, ux, uy, length, valid, radius)
+                if d > ray_max[q] or ci < cos_min[q]:  # out of range, or too oblique
+                    continue
+                if d < best:
+                    best, bx_, by_ = d, ox + d * dx, oy + d * dy
+            if best < math.inf:
+                ranges[j, k] = best
+                echo[j, k, 0], echo[j, k, 1] = bx_, by_
+            else:
+                ranges[j, k] = max_range[k]
+    return ranges, echo
+
+
+@_njit
+def clearance(points, max_d, rows, ax, ay, ux, uy, length, valid, radius):
+    """:meth:`wmr_gym.world.WallBatch.clearance`: the smallest gap (M,) between the points
+    (M, P, 2) and the walls of the worlds ``rows``, in [0, max_d]."""
+    m, npts = points.shape[0], points.shape[1]
+    out = np.empty(m)
+    for j in range(m):
+        w = rows[j]
+        r = radius[w, 0]
+        gap = math.inf
+        for p in range(npts):
+            px, py = points[j, p, 0], points[j, p, 1]
+            for s in range(ax.shape[1]):
+                if not valid[w, s]:
+                    continue
+                rx, ry = px - ax[w, s], py - ay[w, s]
+                t = rx * ux[w, s] + ry * uy[w, s]
+                t = min(max(t, 0.0), length[w, s])
+                ex, ey = rx - t * ux[w, s], ry - t * uy[w, s]
+                g = math.sqrt(ex * ex + ey * ey) - r
+                if g < gap:
+                    gap = g
+        out[j] = min(max(gap, 0.0), max_d)
+    return out
+
+
+# --- the plant's physics sub-step, compiled from its own source -------------------------------
+#: the functions of ``xp`` (NumPy's names) the per-robot dynamics may call, on plain floats
+_XP_NAMES = (
+    "abs", "copysign", "cos", "sin", "tanh", "sqrt", "hypot", "arctan2",
+    "where", "clip", "maximum", "minimum",
+)  # fmt: skip
+
+
+def _scalar_xp() -> Any:
+    """A namedtuple of compiled plain-float functions under NumPy's names (numba passes it
+    around as ``xp`` where the Python code has :class:`~wmr_gym.scalar.ScalarMath` or NumPy)."""
+    from collections import namedtuple
+
+    def where(c, a, b):
+        return a if c else b
+
+    def clip(x, lo, hi):
+        return lo if x < lo else (hi if x > hi else x)
+
+    def maximum(a, b):
+        return a if a >= b else b
+
+    def minimum(a, b):
+        return a if a <= b else b
+
+    fns = {
+        "abs": lambda x: abs(x),
+        "copysign": lambda a, b: math.copysign(a, b),
+        "cos": lambda x: math.cos(x),
+        "sin": lambda x: math.sin(x),
+        "tanh": lambda x: math.tanh(x),
+        "sqrt": lambda x: math.sqrt(x),
+        "hypot": lambda a, b: math.hypot(a, b),
+        "arctan2": lambda a, b: math.atan2(a, b),
+        "where": where,
+        "clip": clip,
+        "maximum": maximum,
+        "minimum": minimum,
+    }
+    xp_type: Any = namedtuple("xp_type", _XP_NAMES)  # type: ignore[misc]
+    return xp_type(*(numba.njit(fns[k]) for k in _XP_NAMES))
+
+
+def _rebound(fn: Any, **names: Any) -> Any:
+    """``fn`` compiled by numba from its own code, with the module globals ``names`` replaced
+    (the Python helpers it calls, by their compiled counterparts)."""
+    import types
+
+    g = dict(fn.__globals__)
+    g.update(names)
+    clone = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
+    return numba.njit(clone)
+
+
+_SUBSTEP: Any = None
+
+
+def plant_substep() -> Any:
+    """The compiled sub-step of N robots (numba), built on first use in a process.
+
+    Returns ``(f, f_one)``: ``f(P, weights, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx)``
+    with ``P`` (N, K) the robots' parameters, columns in
+    :attr:`wmr_gym.plant.ParamsBatch.NAMES` order, the radii, torques and yaw rates (N,),
+    ``pose`` (N, 3), world velocities ``vel`` (N, 2), ``weights`` (2,), ``fx`` the plant's
+    ``(mass, inertia, force records, record of robot i, force column, torque column, wheel
+    angles (N, 2), skid flags, castor-lift flags)``, updated in place (wheel angles advanced,
+    flags or-ed, forces written), and ``out`` (N, 13) receiving per robot ``vx', vy', w', dphi1, dphi2, skid, lat, n_right, n_left,
+    n_front, n_rear, traction`` (flags as 0/1) and ``min(n_front, n_rear)``; ``f_one`` the same
+    for one robot, with ``P`` (1, K), plain floats and ``out`` (13,). Each robot runs
+    :func:`wmr_gym.plant._substep` with :func:`wmr_gym.dynamics._forward_scalar` -- the very
+    functions the single robot runs in Python, compiled from their source, so there is no
+    second copy of the dynamics to keep in step. Not cached on disk: numba's cache would not
+    see an edit of the dynamics inside a caller compiled earlier, so it is compiled per process
+    (a few seconds, once).
+    """
+    global _SUBSTEP
+    if _SUBSTEP is not None:
+        return _SUBSTEP
+    if not NUMBA:
+        raise RuntimeError("plant_substep needs numba (pip install wmr-gym[fast])")
+    from collections import namedtuple
+
+    from . import dynamics, plant
+
+    xp = _scalar_xp()
+    lib = numba.njit(lambda *a: xp)
+    mounts = _rebound(dynamics._castor_mounts)
+    state = _rebound(dynamics._state, _lib=lib, _castor_mounts=mounts)
+    null = _rebound(dynamics._null)
+    fwd = _rebound(dynamics._forward_scalar)
+
+    def forward_prepared(params, weights, r1, r2, v, w, tau_right, tau_left):
+        st = state(params, v, w, r1, r2)
+        nl = null(params, st, r1, r2, weights)
+        return fwd(params, st, nl, v, w, tau_right, tau_left, r1, r2, weights)
+
+    substep = _rebound(plant._substep, forward_prepared=numba.njit(forward_prepared))
+    names = plant.ParamsBatch.NAMES
+    params_type: Any = namedtuple("params_type", names)  # type: ignore[misc]
+    model_type: Any = namedtuple(
+        "model_type", ("params", "weights", "radius_right_m", "radius_left_m")
+    )
+    weights_type = dynamics.DynamicsWeights
+    # the per-robot parameter tuple from row i of P, written out (numba needs a fixed arity)
+    src = (
+        "def row(P, i):\n    return params_type("
+        + ", ".join(f"P[i, {k}]" for k in range(len(names)))
+        + ")\n"
+    )
+    ns: dict[str, Any] = {"params_type": params_type}
+    exec(src, ns)  # noqa: S102 -- generated from the field names above, nothing external
+    row = numba.njit(ns["row"])
+
+    def one(p_row, weights, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
+        model = model_type(row(p_row, 0), weights, r1, r2)
+        vxn, vyn, wn, d1, d2, skid, lat, sol, trac = substep(
+            xp, model, th, vx, vy, w, tau1, tau2, dt
+        )
+        out[0], out[1], out[2], out[3], out[4] = vxn, vyn, wn, d1, d2
+        out[5], out[6] = 1.0 if skid else 0.0, lat
+        out[7], out[8], out[9], out[10] = sol.n_right, sol.n_left, sol.n_front, sol.n_rear
+        out[11] = 1.0 if trac else 0.0
+        out[12] = min(sol.n_front, sol.n_rear)
+
+    one_c = numba.njit(one)
+
+    def run(P, wts, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx):
+        weights = weights_type(wts[0], wts[1])
+        mass, inertia, rec, inverse, fc, tc, wheel_angle, skid_any, lift_any = fx
+        for i in range(pose.shape[0]):
+            vx, vy, wi = vel[i, 0], vel[i, 1], w[i]
+            o = out[i]
+            one_c(P[i : i + 1], weights, r1[i], r2[i], pose[i, 2], vx, vy, wi, tau1[i],
+                  tau2[i], dt, o)  # fmt: skip
+            wheel_angle[i, 0] += o[3]
+            wheel_angle[i, 1] += o[4]
+            skid_any[i] |= o[5] > 0.0
+            lift_any[i] |= o[12] < 0.0
+            # the force that Chipmunk integrates to the new velocity, in the body's record
+            k = inverse[i]
+            rec[k, fc] = mass[i] * (o[0] - vx) / dt
+            rec[k, fc + 1] = mass[i] * (o[1] - vy) / dt
+            rec[k, tc] = inertia[i] * (o[2] - wi) / dt
+
+    def run_one(p_row, wts, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
+        one_c(p_row, weights_type(wts[0], wts[1]), r1, r2, th, vx, vy, w, tau1, tau2, dt, out)
+
+    _SUBSTEP = (numba.njit(run), numba.njit(run_one))
+    return _SUBSTEP
+
+
+@_njit
+def read_state(rec, inverse, cols, origin, dt, pose, vel, w, v):
+    """:meth:`wmr_gym.plant.BatchPlant._read_state` from pymunk's batch records ``rec``
+    (bodies, stride): robot i's record ``inverse[i]``, columns ``cols`` = x, y, angle, vx, vy,
+    w. Writes ``pose`` (N, 3, world frames), ``vel`` (N, 2), ``w`` and the body-frame ``v``
+    (N,) at the middle heading of the next sub-step's position update."""
+    for i in range(pose.shape[0]):
+        k = inverse[i]
+        th, wi = rec[k, cols[2]], rec[k, cols[5]]
+        vx, vy = rec[k, cols[3]], rec[k, cols[4]]
+        pose[i, 0] = rec[k, cols[0]] - origin[i, 0]
+        pose[i, 1] = rec[k, cols[1]] - origin[i, 1]
+        pose[i, 2] = th
+        vel[i, 0], vel[i, 1], w[i] = vx, vy, wi
+        mid = th + 0.5 * wi * dt
+        v[i] = vx * math.cos(mid) + vy * math.sin(mid)
