@@ -176,3 +176,30 @@ def test_vector_env_with_and_without_kernels_gives_the_same_rollout(numpy_only):
         ref = rollout()
     np.testing.assert_allclose(np.array(got), np.array(ref), rtol=0, atol=1e-7)
     assert wmr_gym.ENV_IDS  # the ids are registered by the import above
+
+
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v0", "WMRPointToPose-v0"])
+def test_single_env_with_and_without_kernels_gives_the_same_rollout(numpy_only, env_id):
+    """One robot: the compiled sub-step and ray casts against the Python sub-step and pymunk's
+    own ray queries (what the single env runs without numba), through wall contacts in the
+    wall-following run."""
+
+    def rollout():
+        env = gym.make(env_id)
+        obs, _ = env.reset(seed=3)
+        rng = np.random.default_rng(1)
+        seen, contacts = [], 0
+        for _ in range(150):
+            obs, rew, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
+            seen.append(np.concatenate([obs, [rew, term, trunc], info["pose"]]))
+            contacts += info["collision"]
+            if term or trunc:
+                obs, _ = env.reset()
+        env.close()
+        return np.array(seen), contacts
+
+    got, _ = rollout()
+    with numpy_only():
+        ref, contacts = rollout()
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
+    assert contacts > 0 or env_id != "WMRWallFollow-v0"  # the wall follower's run hits walls
