@@ -246,7 +246,7 @@ def row(P, i):
 @numba.njit(cache=True)
 def one(p_row, weights, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
     model = model_type(row(p_row, 0), weights, r1, r2)
-    vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(model, th, vx, vy, w, tau1, tau2, dt)
+    vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(0, model, th, vx, vy, w, tau1, tau2, dt)
     out[0], out[1], out[2], out[3], out[4] = vxn, vyn, wn, d1, d2
     out[5], out[6] = 1.0 if skid else 0.0, lat
     out[7], out[8], out[9], out[10] = sol.n_right, sol.n_left, sol.n_front, sol.n_rear
@@ -279,35 +279,72 @@ def run_one(p_row, wts, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
 """
 
 
-def _edit(src: str, old: str, new: str, where: str) -> str:
-    if old not in src:
-        raise RuntimeError(
-            f"wmr_gym._kernels: cannot compile {where}: its source no longer contains {old!r} "
-            "(update _kernels.kernel_source, or run without numba: WMR_GYM_NUMBA=0)"
-        )
-    return src.replace(old, new, 1)
+#: functions the generated module defines itself instead of copying (type dispatch, NumPy)
+_NOT_COPIED = frozenset({"forward_prepared", "_lib", "_prep"})
 
 
-def kernel_source() -> str:
-    """The generated module's text: the plant's :func:`~wmr_gym.plant._substep` and the
-    dynamics it calls (:func:`~wmr_gym.dynamics._state`, ``_null``, ``_forward_scalar``,
-    ``_castor_mounts``), copied from their *current* source with two edits (``xp`` becomes a
-    module of compiled plain-float functions, :mod:`wmr_gym._numba_xp`, instead of an argument
-    or ``_lib(...)``), and the loops over robots. No second copy of the dynamics is kept."""
+def _copied_functions() -> list[Any]:
+    """:func:`wmr_gym.plant._substep`, the scalar forward dynamics, and every function of the
+    plant and the dynamics they call, directly or not (callees first)."""
     import inspect
-    import textwrap
+    import types
 
     from . import dynamics, plant
 
+    modules = {plant.__name__, dynamics.__name__}
+    order: list[Any] = []
+
+    def names(code: types.CodeType) -> set[str]:
+        out = set(code.co_names)
+        for c in code.co_consts:  # nested functions (closures) use names too
+            if isinstance(c, types.CodeType):
+                out |= names(c)
+        return out
+
+    def visit(fn: Any) -> None:
+        for name in sorted(names(fn.__code__)):
+            g = fn.__globals__.get(name)
+            if (
+                inspect.isfunction(g)
+                and g.__module__ in modules
+                and name not in _NOT_COPIED
+                and g not in order
+            ):
+                visit(g)
+        if fn not in order:
+            order.append(fn)
+
+    # the generated forward_prepared calls these three (the scalar branch of the original)
+    for root in (dynamics._state, dynamics._null, dynamics._forward_scalar, plant._substep):
+        visit(root)
+    return order
+
+
+def kernel_source() -> str:
+    """The generated module's text: :func:`wmr_gym.plant._substep` and the functions of the
+    plant and the dynamics it calls (:func:`_copied_functions`), copied from their *current*
+    source with ``xp`` made a module of compiled plain-float functions
+    (:mod:`wmr_gym._numba_xp`) instead of an argument or ``_lib(...)`` (the ``xp`` parameter
+    is kept as an unused ``_xp``, and callers pass ``0`` for it), then the loops over robots.
+    No second copy of the dynamics is kept in the repository."""
+    import inspect
+    import re
+    import textwrap
+
+    from . import plant
+
     parts = []
-    for fn in (dynamics._castor_mounts, dynamics._state, dynamics._null, dynamics._forward_scalar):
+    for fn in _copied_functions():
         src = textwrap.dedent(inspect.getsource(fn))
-        if fn is dynamics._state:
-            src = _edit(src, "    xp = _lib(v, w)\n", "", "dynamics._state")
+        src = re.sub(r"^[ \t]*xp = _lib\([^)]*\)\n", "", src, flags=re.M)
+        src = re.sub(r"^def (\w+)\(xp, ", r"def \1(_xp, ", src, flags=re.M)
+        src = src.replace("(xp, ", "(0, ")
+        if "_lib(" in src or (fn is plant._substep and not src.startswith("def _substep(_xp, ")):
+            raise RuntimeError(
+                f"wmr_gym._kernels: cannot compile {fn.__qualname__} from its source (update "
+                "_kernels.kernel_source, or run without numba: WMR_GYM_NUMBA=0)"
+            )
         parts.append("@numba.njit(cache=True)\n" + src)
-    sub = textwrap.dedent(inspect.getsource(plant._substep))
-    sub = _edit(sub, "def _substep(xp, ", "def _substep(", "plant._substep")
-    parts.append("@numba.njit(cache=True)\n" + sub)
     names = plant.ParamsBatch.NAMES
     fields = ", ".join(f"P[i, {k}]" for k in range(len(names)))
     body = "\n\n".join(parts)
