@@ -143,3 +143,144 @@ def test_castor_lift_off_is_reported_when_braking_hard_from_speed():
         if plant.normal_loads_n[3] < 0:
             assert plant.batch.castor_lifted[0]
     assert lifted
+
+
+# --- traction="friction_circle" (issue 13) ----------------------------------------------------
+
+
+def _grip_accel(p, sign=1.0):
+    """Closed form: both driven wheels sliding, straight, at speed: M v' = +/- mu (N1 + N2) -
+    xi_r (N3 + N4), the weight shared Mg/2 between the driven pair and the castor pair."""
+    half = 0.5 * p.weight_n
+    return (sign * p.tire_friction_coeff * half - p.rolling_friction_coeff * half) / p.total_mass_kg
+
+
+@pytest.mark.parametrize("load", [0.0, 20.0])
+def test_friction_circle_full_torque_accelerates_at_the_grip_limit(load):
+    p = P.replace(load_mass_kg=load)
+    plant = PymunkPlant(p, traction="friction_circle")
+    plant.step(30.0, 30.0, 50)  # 0.5 s: at speed (castor rolling saturated)
+    v0 = plant.v_m_per_s
+    plant.step(30.0, 30.0, 50)
+    accel = (plant.v_m_per_s - v0) / 0.5
+    assert accel == pytest.approx(_grip_accel(p), rel=2e-3)
+    assert plant.batch.wheel_slip[0].tolist() == [1.0, 1.0]
+    assert plant.traction_exceeds_friction
+    # the wheels spin faster than the floor passes under them
+    assert min(plant.wheel_rates()) > 2 * plant.v_m_per_s / p.wheel_radius_m
+    # the no-slip plant transmits 667 N per wheel regardless: over twice the grip
+    ideal = PymunkPlant(p)
+    ideal.step(30.0, 30.0, 50)
+    assert ideal.v_m_per_s > 2.0 * v0
+
+
+def test_friction_circle_full_reverse_torque_brakes_at_the_grip_limit_and_the_wheels_lock():
+    plant = PymunkPlant(P, traction="friction_circle")
+    plant.reset(v_m_per_s=6.0)
+    plant.step(-30.0, -30.0, 20)
+    v0 = plant.v_m_per_s
+    plant.step(-30.0, -30.0, 50)
+    assert (plant.v_m_per_s - v0) / 0.5 == pytest.approx(_grip_accel(P, -1.0), rel=2e-3)
+    assert plant.batch.wheel_slip[0].tolist() == [-1.0, -1.0]
+    assert max(plant.wheel_rates()) < plant.v_m_per_s / P.wheel_radius_m  # slower than rolling
+
+
+def test_encoders_overestimate_distance_under_wheelspin():
+    plant = PymunkPlant(P, traction="friction_circle")
+    plant.step(30.0, 30.0, 100)
+    x, y, th = plant.pose
+    rolled = P.wheel_radius_m * 0.5 * (plant.wheel_angle_right_rad + plant.wheel_angle_left_rad)
+    assert x > 1.0 and rolled > 2.0 * x
+    est = k.dead_reckoning_step(
+        (0.0, 0.0, 0.0), plant.wheel_angle_right_rad, plant.wheel_angle_left_rad, P
+    )
+    assert est[0] > 2.0 * x
+    ideal = PymunkPlant(P)  # the wheels roll: the encoders measure the distance
+    ideal.step(30.0, 30.0, 100)
+    rolled = P.wheel_radius_m * 0.5 * (ideal.wheel_angle_right_rad + ideal.wheel_angle_left_rad)
+    assert rolled == pytest.approx(ideal.pose[0], rel=1e-6)
+
+
+@pytest.mark.parametrize("load", [0.0, 20.0])
+def test_below_the_grip_limit_both_traction_options_give_the_same_trajectory(load):
+    p = P.replace(load_mass_kg=load)
+    rng = np.random.default_rng(3)
+    tq = rng.uniform(-4.0, 4.0, size=(20, 2))
+    runs = []
+    for traction in ("no_slip", "friction_circle"):
+        plant = PymunkPlant(p, thesis_wall(), traction=traction)
+        plant.reset(x_m=0.5, theta_rad=1.0)
+        out = []
+        for t1, t2 in tq:
+            plant.step(t1, t2, 25)
+            assert not plant.traction_exceeds_friction
+            out.append((plant.pose, plant.wheel_angle_right_rad, plant.wheel_angle_left_rad))
+        runs.append(out)
+    assert runs[0] == runs[1]
+    assert math.hypot(*runs[0][-1][0][:2]) > 0.1
+
+
+def test_friction_circle_batched_path_equals_the_scalar_path():
+    from wmr_gym.plant import BatchPlant
+
+    rng = np.random.default_rng(4)
+    tq = rng.uniform(-30.0, 30.0, size=(30, 3, 2))  # hard: wheels spin, lock and grip again
+    batch = BatchPlant(3, P, traction="friction_circle")
+    singles = [PymunkPlant(P, traction="friction_circle") for _ in range(3)]
+    slid = 0
+    for t in tq:
+        batch.step(t[:, 0], t[:, 1], 5)
+        for i, s in enumerate(singles):
+            s.step(t[i, 0], t[i, 1], 5)
+            np.testing.assert_allclose(batch.pose[i], s.pose, atol=1e-9)
+            np.testing.assert_allclose(batch.wheel_rates()[i], s.wheel_rates(), atol=1e-7)
+            assert batch.wheel_slip[i].tolist() == s.batch.wheel_slip[0].tolist()
+        slid += int(batch.traction_exceeds_friction.sum())
+    assert slid > 10
+
+
+def test_traction_option_is_validated():
+    import gymnasium as gym
+
+    import wmr_gym  # noqa: F401
+    from wmr_gym.plant import BatchPlant
+
+    with pytest.raises(ValueError, match="traction"):
+        BatchPlant(2, P, traction="ice")
+    for env_id in ("WMRPointToPose-v0", "WMRWallFollow-v0"):
+        with pytest.raises(ValueError, match="traction.*'ice'"):
+            gym.make(env_id, traction="ice")
+    with pytest.raises(ValueError, match="traction"):
+        gym.make_vec(
+            "WMRPointToPose-v0", num_envs=2, vectorization_mode="vector_entry_point", traction=0
+        )
+
+
+def test_friction_circle_in_the_envs_reports_wheelspin_and_dead_reckoning_drifts():
+    import gymnasium as gym
+
+    import wmr_gym  # noqa: F401
+
+    env = gym.make("WMRPointToPose-v0", traction="friction_circle", sensor_noise=0.0)
+    env.reset(seed=0)
+    for _ in range(20):
+        _, _, _, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+    assert info["traction_exceeds_friction"]
+    v = info["velocity"][0]
+    assert np.all(info["wheel_speed_rad_per_s"] > 2 * v / P.wheel_radius_m)
+    drift = np.hypot(*(info["pose_estimate"][:2] - info["pose"][:2]))
+    assert drift > 1.0
+    venv = gym.make_vec(
+        "WMRPointToPose-v0",
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        traction="friction_circle",
+        sensor_noise=0.0,
+    )
+    venv.reset(seed=0)
+    for _ in range(20):
+        _, _, _, _, vinfo = venv.step(np.ones((2, 2), dtype=np.float32))
+    np.testing.assert_allclose(
+        vinfo["wheel_speed_rad_per_s"][0], info["wheel_speed_rad_per_s"], rtol=1e-9
+    )
+    assert vinfo["traction_exceeds_friction"].all()

@@ -81,6 +81,7 @@ from numpy.typing import NDArray
 
 from .params import RobotParams
 from .robot import RobotModel, unpack
+from .scalar import ScalarMath
 
 __all__ = [
     "ContactSolution",
@@ -89,6 +90,7 @@ __all__ = [
     "inverse_dynamics_minnorm",
     "inverse_dynamics",
     "forward_dynamics",
+    "forward_traction",
     "kinetic_energy",
     "dissipated_power",
     "rollout",
@@ -430,9 +432,22 @@ def _forward_generic(params, st, nl, v, w, tau_right, tau_left, r1, r2, weights)
 
 
 def _forward_scalar(p, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
-    """:func:`forward_dynamics` on plain floats: :func:`_solve` at rest acceleration and its two
-    unit responses written out in one body, the terms that vanish in the responses dropped
-    (tested equal to :func:`_forward_generic`). The plant calls this every physics sub-step."""
+    """:func:`forward_dynamics` on plain floats (tested equal to :func:`_forward_generic`). The
+    plant calls this every physics sub-step."""
+    c0, cv, cw = _affine_scalar(p, st, nl, v, w, r1, r2, weights)
+    a11, a12, a21, a22 = cv[0], cw[0], cv[1], cw[1]
+    b1, b2 = tau_right - c0[0], tau_left - c0[1]
+    det = a11 * a22 - a12 * a21
+    vdot = (a22 * b1 - a12 * b2) / det
+    wdot = (a11 * b2 - a21 * b1) / det
+    f = [a + bv * vdot + bw * wdot for a, bv, bw in zip(c0, cv, cw, strict=True)]
+    return vdot, wdot, ContactSolution(f[0], f[1], f[2], f[3], f[4], f[4], f[5], f[6], f[7], f[8])
+
+
+def _affine_scalar(p, st, nl, v, w, r1, r2, weights):
+    """The contact solution at rest acceleration and its unit responses to v' and w', each as
+    (tau1, tau2, F1x, F2x, Fy, N1, N2, N3, N4) on plain floats: :func:`_solve`'s three cases
+    written out in one body, the terms that vanish in the responses dropped."""
     la, h, beta = p.half_track_m, p.com_height_m, p.gear_ratio
     kd, xr = p.coulomb_friction_coeff + p.rolling_friction_coeff, p.rolling_friction_coeff
     cy, le = p.castor_y_offset_m, p.castor_x_offset_m
@@ -488,13 +503,63 @@ def _forward_scalar(p, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
     t1 = (i1 * la / r1 + r1 * 0.5 * dx) / beta
     t2 = (-i2 * la / r2 - r2 * 0.5 * dx) / beta
     cw = project(t1, t2, 0.5 * dx, -0.5 * dx, 0.0, 0.0, 0.0, 0.0, 0.0)
-    a11, a12, a21, a22 = cv[0], cw[0], cv[1], cw[1]
-    b1, b2 = tau_right - c0[0], tau_left - c0[1]
-    det = a11 * a22 - a12 * a21
-    vdot = (a22 * b1 - a12 * b2) / det
-    wdot = (a11 * b2 - a21 * b1) / det
-    f = [a + bv * vdot + bw * wdot for a, bv, bw in zip(c0, cv, cw, strict=True)]
-    return vdot, wdot, ContactSolution(f[0], f[1], f[2], f[3], f[4], f[4], f[5], f[6], f[7], f[8])
+    return c0, cv, cw
+
+
+def forward_traction(params, weights, r1, r2, v, w, tau_right, tau_left, slip_right, slip_left):
+    """Forward dynamics with each driven wheel either rolling or sliding on the floor.
+
+    A rolling wheel (``slip_i = 0``) keeps its spin equation (1-2): its motor torque is given,
+    as in :func:`forward_prepared`. A sliding wheel (``slip_i = +1``: spinning faster than the
+    floor passes, ``-1``: slower, braking or locked) transmits the kinetic friction
+    ``F_ix = slip_i mu N_i`` (``mu = params.tire_friction_coeff``) and its spin is free (the
+    plant integrates it). The contact solution stays affine in (v', w'), so each wheel's
+    condition is one linear equation and the pair a 2x2 system. A rolling wheel whose floor
+    force would exceed ``mu N_i`` starts to slide in that force's direction, and the system is
+    solved again (at most twice). Floats or arrays of one shape; returns ``(vdot, wdot,
+    ContactSolution, slip_right, slip_left)``; a sliding wheel's ``tau`` field in the solution is
+    the torque rolling would have needed, not its motor's.
+    """
+    st = _state(params, v, w, r1, r2)
+    nl = _null(params, st, r1, r2, weights)
+    if isinstance(v, np.ndarray):
+        xp: Any = np
+        F: Any = _affine_batched(params, st, nl, v, w, r1, r2, weights)  # F[field][case]
+    else:
+        xp = ScalarMath
+        c0, cv, cw = _affine_scalar(params, st, nl, v, w, r1, r2, weights)
+        F = [(a, b, c) for a, b, c in zip(c0, cv, cw, strict=True)]
+        F.insert(5, F[4])  # Fy right and left are one value: ContactSolution's 10 fields
+    mu = params.tire_friction_coeff
+    slips = [slip_right, slip_left]
+    taus = (tau_right, tau_left)
+    for _ in range(3):
+        rows = []
+        for i in (0, 1):
+            t, fx, n, s = F[i], F[2 + i], F[6 + i], slips[i]
+            k = s * mu
+            slide = s != 0
+            rows.append(
+                (
+                    xp.where(slide, fx[1] - k * n[1], t[1]),
+                    xp.where(slide, fx[2] - k * n[2], t[2]),
+                    xp.where(slide, k * n[0] - fx[0], taus[i] - t[0]),
+                )
+            )
+        (a11, a12, b1), (a21, a22, b2) = rows
+        det = a11 * a22 - a12 * a21
+        vdot = (a22 * b1 - a12 * b2) / det
+        wdot = (a11 * b2 - a21 * b1) / det
+        sol = ContactSolution._make([f[0] + f[1] * vdot + f[2] * wdot for f in F])
+        changed = False
+        for i, (fx, n) in enumerate(((sol.fx_right, sol.n_right), (sol.fx_left, sol.n_left))):
+            over = (slips[i] == 0) & (xp.abs(fx) > mu * n)
+            if np.any(over):
+                slips[i] = xp.where(over, xp.sign(fx), slips[i])
+                changed = True
+        if not changed:
+            break
+    return vdot, wdot, sol, slips[0], slips[1]
 
 
 # rows: vdot, wdot, state-only factor; columns: at rest acceleration, unit v', unit w'
@@ -506,18 +571,24 @@ def _forward_batched(p, st, nl, v, w, tau_right, tau_left, r1, r2, weights):
     (at rest acceleration, and the unit responses to v' and w') stacked on a new leading axis of
     length 3, so that every NumPy operation runs once on three times the data (the per-call
     overhead, not the arithmetic, is what costs at batch sizes of a few hundred)."""
-    shape = (3,) + (1,) * v.ndim
-    vd, wd, inhom = (c.reshape(shape) for c in _CASES)
-    all3 = _solve(p, st, nl, v, w, vd, wd, r1, r2, weights, homogeneous=inhom)
-    t1, t2 = all3.tau_right, all3.tau_left
+    stacked = _affine_batched(p, st, nl, v, w, r1, r2, weights)
+    t1, t2 = stacked[0], stacked[1]
     a11, a12, a21, a22 = t1[1], t1[2], t2[1], t2[2]
     b1, b2 = tau_right - t1[0], tau_left - t2[0]
     det = a11 * a22 - a12 * a21
     vdot = (a22 * b1 - a12 * b2) / det
     wdot = (a11 * b2 - a21 * b1) / det
-    stacked = np.stack(np.broadcast_arrays(*all3))  # (10, 3, ...)
     sol = stacked[:, 0] + stacked[:, 1] * vdot + stacked[:, 2] * wdot
     return vdot, wdot, ContactSolution._make(sol)
+
+
+def _affine_batched(p, st, nl, v, w, r1, r2, weights):
+    """The contact solution at rest acceleration and its unit responses to v' and w', as one
+    array (10 fields in :class:`ContactSolution`'s order, 3 cases, ...)."""
+    shape = (3,) + (1,) * v.ndim
+    vd, wd, inhom = (c.reshape(shape) for c in _CASES)
+    all3 = _solve(p, st, nl, v, w, vd, wd, r1, r2, weights, homogeneous=inhom)
+    return np.stack(np.broadcast_arrays(*all3))  # (10, 3, ...)
 
 
 def kinetic_energy(

@@ -18,8 +18,19 @@ body is a box of height ``l_Bh`` centred on B, and the load a box of height ``l_
 body's top, centred above the axle. The combined centre of mass stays above the axle's midpoint.
 
 Numbers the table does not give (chosen here, documented, overridable): tyre/floor friction
-coefficient for the lateral no-slip cap (0.8), load footprint (0.4 m square), driven wheel width
-(0.05 m), the speed below which Coulomb and rolling friction are smoothed (0.02 m/s), and gravity.
+coefficient (0.8), load footprint (0.4 m square), driven wheel width (0.05 m), the speed below
+which Coulomb and rolling friction are smoothed (0.02 m/s), and gravity.
+
+Tyre friction. ``tire_friction_coeff`` = 0.8 is the kinetic coefficient of rubber on dry
+concrete in Serway & Beichner, *Physics for Scientists and Engineers*, 5th ed., Table 5.2
+(static 1.0, kinetic 0.8; engineering tables give 0.6-0.85 dry, 0.45-0.75 wet). One coefficient
+serves as both the grip limit and the sliding friction: it caps the lateral no-slip impulse at
+the driven axle, and with ``traction="friction_circle"`` each driven wheel's whole floor force
+(``sqrt(F_x^2 + F_y^2) <= mu N_i``). At rest each driven wheel carries Mg/4 = 303 N, so it can
+push 243 N, while the motor at 30 N m drives it with beta tau / R = 667 N: the torque limit
+binds only past the tyres' grip (straight-line grip limit mu g / 2 = 3.9 m/s^2). The thesis has
+no tyre friction (no slip). Table 1 gives no gear or motor-rotor inertia; a sliding wheel spins
+with the wheel's own inertia m_w R^2 / 2 (the no-slip model's wheel equation 1-2).
 """
 
 from __future__ import annotations
@@ -79,7 +90,7 @@ class RobotParams:
     motor_torque_min_nm: float = -30.0  # tau_min
 
     # --- not in the table: chosen here ---------------------------------------------------------
-    tire_friction_coeff: float = 0.8  # caps the lateral no-slip force at the driven axle
+    tire_friction_coeff: float = 0.8  # rubber on dry concrete (kinetic; see module docstring)
     load_footprint_m: float = 0.4  # side of the (square) load box, for its yaw inertia
     wheel_width_m: float = 0.05
     friction_smoothing_speed_m_per_s: float = 0.02  # Coulomb/rolling use tanh(v / this)

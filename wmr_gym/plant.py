@@ -25,10 +25,20 @@ Each physics sub-step of ``dt`` seconds, for every robot:
    velocity is updated, then wall contacts (static segments) are resolved and change it; the
    next sub-step reads it back, so walls push the robot as they should.
 
-Longitudinal slip is not modelled (the thesis's no-slip assumption): at the torque limit a wheel
-pushes ``beta tau_max / R = 667 N`` while ``mu N`` is only about 240 N, so a real robot of these
-numbers would spin its wheels; the plant transmits the traction regardless, and reports
-``traction_exceeds_friction`` so users can see it.
+Traction. With ``traction="no_slip"`` (the default, the thesis's assumption) longitudinal
+slip is not modelled: at the torque limit a wheel pushes ``beta tau_max / R = 667 N`` while
+``mu N`` is only about 240 N, so a real robot of these numbers would spin its wheels; the plant
+transmits the traction regardless, and reports ``traction_exceeds_friction`` so users can see
+it. With ``traction="friction_circle"`` each driven wheel's floor force stays within its
+friction circle ``mu N_i``: a wheel whose rolling would need more slides
+(:func:`~wmr_gym.dynamics.forward_traction`: it transmits ``mu N_i`` along its slip), spins or
+locks with its own rotational dynamics (wheel inertia, drive-train viscous and Coulomb friction
+against the motor torque and the floor force), and grips again when its slip speed changes
+sign; the lateral no-slip impulse is capped by what each wheel's longitudinal force leaves of
+its circle (longitudinal force first: a spinning wheel holds nothing sideways). Then
+``traction_exceeds_friction`` means a wheel slides, ``wheel_rates()`` are the wheels' own
+spins, and the encoders count the spin, not the distance rolled, so dead reckoning drifts
+under wheelspin. Below the grip limit both modes give the same trajectory.
 
 Wheel encoders: each wheel's angle integrates its rolling rate ``(v +/- l_a w) / R_i`` with the
 plant's *true* radii (unequal radii are an option), so a radius mismatch bends a straight command
@@ -50,7 +60,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_prepared
+from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_prepared, forward_traction
 from .params import RobotParams
 from .robot import RobotModel
 from .scalar import ScalarMath
@@ -60,6 +70,7 @@ __all__ = [
     "BatchPlant",
     "PymunkPlant",
     "PlantState",
+    "TRACTION_MODES",
     "ParamsBatch",
     "wheels_from_action",
     "action_order",
@@ -75,6 +86,8 @@ _RIGHT_LEFT = np.array([1.0, -1.0])  # sign of l_a w in each wheel's rolling spe
 OUTLINE_SAMPLES = ((1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1))
 #: Distance between the regions of the plane that hold the N worlds (m); worlds must fit in it.
 REGION_SPACING_M = 200.0
+#: the plant's traction models (``BatchPlant(traction=...)``, the envs' ``traction`` option)
+TRACTION_MODES = ("no_slip", "friction_circle")
 
 _STATE_FIELDS = (
     pb.BodyFields.POSITION
@@ -121,39 +134,94 @@ class ParamsBatch:
         def __getattr__(self, name: str) -> np.ndarray: ...
 
 
-def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt):
+def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     """One physics sub-step's velocity update (module doc, steps 2-3), for floats or arrays
     (``model``: one robot's, or a batch's with array parameters and radii).
 
     ``th, vx, vy, w``: heading, world velocity and yaw rate at the start of the sub-step.
-    Returns the new world velocity and yaw rate, the wheels' rolled angles, and diagnostics.
+    ``wheels``: ``None`` for ``traction="no_slip"``; for ``"friction_circle"`` the driven
+    wheels' state ``(spin right, spin left, slip right, slip left)`` (rad/s; slip 0 rolling,
+    +1/-1 sliding, see :func:`~wmr_gym.dynamics.forward_traction`).
+    Returns the new world velocity and yaw rate, the wheels' rolled angles, diagnostics, and
+    the wheels' new state (``None`` for no slip).
     """
     p, weights, r1, r2 = model.params, model.weights, model.radius_right_m, model.radius_left_m
     mid = th + 0.5 * w * dt  # heading in the middle of this sub-step's position update
     v = vx * xp.cos(mid) + vy * xp.sin(mid)
-    vdot, wdot, sol = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
     la = p.half_track_m
-    dphi1 = (v + la * w) / r1 * dt
-    dphi2 = (v - la * w) / r2 * dt
+    if wheels is None:
+        vdot, wdot, sol = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
+        dphi1 = (v + la * w) / r1 * dt
+        dphi2 = (v - la * w) / r2 * dt
+    else:
+        om1, om2, s1, s2 = wheels
+        # a rolling wheel spins with the floor under it; a sliding one keeps its own spin
+        om1 = xp.where(s1 != 0, om1, (v + la * w) / r1)
+        om2 = xp.where(s2 != 0, om2, (v - la * w) / r2)
+        vdot, wdot, sol, s1, s2 = forward_traction(p, weights, r1, r2, v, w, tau1, tau2, s1, s2)
+        dphi1, dphi2 = om1 * dt, om2 * dt  # the encoders count the wheel's spin
     v_new = v + vdot * dt
     w_new = w + wdot * dt
     mid_new = th + w * dt + 0.5 * w_new * dt  # the next position update's middle heading
     cn, sn = xp.cos(mid_new), xp.sin(mid_new)
     m = p.total_mass_kg
+    mu = p.tire_friction_coeff
+    if wheels is None:
+        cap = mu * (sol.n_right + sol.n_left) * dt
+        traction = (xp.abs(sol.fx_right) > mu * sol.n_right) | (
+            xp.abs(sol.fx_left) > mu * sol.n_left
+        )
+        new_wheels = None
+    else:
+        # friction circle: lateral grip is what each wheel's longitudinal force leaves of mu N
+        cap = (
+            _circle_rest(xp, mu * sol.n_right, sol.fx_right)
+            + _circle_rest(xp, mu * sol.n_left, sol.fx_left)
+        ) * dt
+        om1 = _free_spin(xp, p, r1, om1, tau1, sol.fx_right, sol.n_right, dt, s1)
+        om2 = _free_spin(xp, p, r2, om2, tau2, sol.fx_left, sol.n_left, dt, s2)
+        # a sliding wheel grips again once its slip speed R om - (v +/- l_a w) changes sign
+        g1, g2 = v_new + la * w_new, v_new - la * w_new
+        s1 = xp.where(s1 * (r1 * om1 - g1) > 0, s1, 0.0)
+        s2 = xp.where(s2 * (r2 * om2 - g2) > 0, s2, 0.0)
+        new_wheels = (
+            xp.where(s1 != 0, om1, g1 / r1),
+            xp.where(s2 != 0, om2, g2 / r2),
+            s1,
+            s2,
+        )
+        traction = (s1 != 0) | (s2 != 0)
     # the old world velocity seen in the new frame: its lateral part is what the no-slip
     # impulse has to cancel (centripetal turning of the velocity, plus any slip or wall push);
     # the castors' lateral rolling resistance adds to it
     castor_lateral_n = m * v * w - (sol.fy_right + sol.fy_left)  # C3y + C4y, from eq. 4
     lat_free = -vx * sn + vy * cn + castor_lateral_n / m * dt
-    cap = p.tire_friction_coeff * (sol.n_right + sol.n_left) * dt
     need = -m * lat_free
     skid = xp.abs(need) > cap
     lat_new = xp.where(skid, lat_free + xp.copysign(cap, need) / m, 0.0)
     vx_new = v_new * cn - lat_new * sn
     vy_new = v_new * sn + lat_new * cn
-    mu = p.tire_friction_coeff
-    traction = (xp.abs(sol.fx_right) > mu * sol.n_right) | (xp.abs(sol.fx_left) > mu * sol.n_left)
-    return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction
+    return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
+
+
+def _circle_rest(xp, limit, fx):
+    """What a friction circle of radius ``limit`` leaves for the lateral force beside ``fx``."""
+    return xp.sqrt(xp.maximum(limit * limit - fx * fx, 0.0))
+
+
+def _free_spin(xp, p, r, om, tau, fx, n, dt, slip):
+    """A sliding wheel's spin after ``dt``: ``I_w om' = beta tau - R F_x - (xi_v/2) R^2 om -
+    (xi_c + xi_r) R N tanh(R om / v_eps)`` (the no-slip model's wheel equation 1-2 with the
+    floor force given), linearly implicit in ``om`` (the smoothed Coulomb term is stiff near
+    zero spin). Rolling wheels (``slip == 0``) are returned unchanged."""
+    iw = 0.5 * p.wheel_mass_kg * r * r
+    c = 0.5 * p.viscous_friction_kg_per_s * r * r
+    kd = (p.coulomb_friction_coeff + p.rolling_friction_coeff) * r * n
+    eps = p.friction_smoothing_speed_m_per_s
+    s = xp.tanh(r * om / eps)
+    acc = (p.gear_ratio * tau - r * fx - c * om - kd * s) / iw
+    slope = -(c + kd * (1.0 - s * s) * r / eps) / iw
+    return xp.where(slip != 0, om + dt * acc / (1.0 - dt * slope), om)
 
 
 class BatchPlant:
@@ -166,12 +234,17 @@ class BatchPlant:
         and radii are set per episode by :meth:`place`).
     dt: physics sub-step in seconds (default 0.01 s).
     weights: minimum-norm weights of the dynamics (3-15).
+    traction: ``"no_slip"`` (default: the thesis's assumption, the wheels roll whatever the
+        torque) or ``"friction_circle"`` (each driven wheel's floor force within mu N_i; a
+        wheel beyond it spins or locks, see the module docstring).
 
     Per-robot state (arrays, world frames): ``pose`` (N, 3: x m, y m, theta rad, unwrapped),
     ``v_m_per_s``, ``w_rad_per_s``, ``wheel_angle_rad`` (N, 2: right, left), and after each
     :meth:`step`: ``applied_torque_nm`` (N, 2), ``saturated`` (N, 2), ``in_contact``,
     ``contact_impulse_ns``, ``skidding``, ``castor_lifted``, ``lateral_slip_m_per_s``,
-    ``traction_exceeds_friction``, ``normal_loads_n`` (N, 4: right, left, front, rear).
+    ``traction_exceeds_friction``, ``normal_loads_n`` (N, 4: right, left, front, rear);
+    with ``traction="friction_circle"`` also ``wheel_spin_rad_per_s`` (N, 2) and ``wheel_slip``
+    (N, 2: 0 rolling, +1 spinning faster than the floor, -1 slower or locked).
     """
 
     def __init__(
@@ -180,7 +253,13 @@ class BatchPlant:
         params: RobotParams,
         dt: float = 0.01,
         weights: DynamicsWeights = DEFAULT_WEIGHTS,
+        traction: str = "no_slip",
     ) -> None:
+        if traction not in TRACTION_MODES:
+            raise ValueError(
+                f"BatchPlant: traction must be one of {TRACTION_MODES}, got {traction!r}"
+            )
+        self.traction = traction
         if not (isinstance(n, (int, np.integer)) and n >= 1):
             raise ValueError(f"BatchPlant: n must be a positive integer, got {n!r}")
         if not (math.isfinite(dt) and dt > 0):
@@ -247,6 +326,9 @@ class BatchPlant:
         self.normal_loads_n = np.tile(np.array(params.rest_normal_loads_n), (self.n, 1))
         self.torque_min_nm = np.full(self.n, params.motor_torque_min_nm)
         self.torque_max_nm = np.full(self.n, params.motor_torque_max_nm)
+        #: friction_circle: each driven wheel's spin (rad/s) and slip state (0, +1, -1)
+        self.wheel_spin_rad_per_s = np.zeros((self.n, 2))
+        self.wheel_slip = np.zeros((self.n, 2))
         self._read_state()
 
     def _new_body(self, i: int, params: RobotParams) -> pymunk.Body:
@@ -364,6 +446,8 @@ class BatchPlant:
         self.velocity_world[i] = tuple(body.velocity)
         self.w_rad_per_s[i] = 0.0
         self.v_m_per_s[i] = float(v_m_per_s)
+        self.wheel_spin_rad_per_s[i] = float(v_m_per_s) / self.radii_m[i]
+        self.wheel_slip[i] = 0.0
 
     @property
     def radius_right_m(self) -> np.ndarray:
@@ -429,12 +513,16 @@ class BatchPlant:
         lift_any = np.zeros(self.n, dtype=bool)
         rec, (fc, tc) = self._force_rec, self._force_cols
         order = self._inverse
+        wheels = None
+        if self.traction == "friction_circle":
+            spin, slip = self.wheel_spin_rad_per_s, self.wheel_slip
+            wheels = (spin[:, 0], spin[:, 1], slip[:, 0], slip[:, 1])
         for _ in range(n_substeps):
             th = self.pose[:, 2].copy()
             vx, vy = self.velocity_world[:, 0], self.velocity_world[:, 1]
             w = self.w_rad_per_s
-            vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
-                np, model, th, vx, vy, w, t1, t2, dt
+            vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
+                np, model, th, vx, vy, w, t1, t2, dt, wheels
             )
             self.wheel_angle_rad[:, 0] += d1
             self.wheel_angle_rad[:, 1] += d2
@@ -450,6 +538,9 @@ class BatchPlant:
             self._read_state()
         self._diagnostics(skid_any, lat, sol, trac)
         self.castor_lifted = lift_any
+        if wheels is not None:
+            self.wheel_spin_rad_per_s = np.stack(wheels[:2], axis=-1)
+            self.wheel_slip = np.stack(wheels[2:], axis=-1)
 
     def _step_scalar(self, tau_right_nm: Any, tau_left_nm: Any, n_substeps: int) -> None:
         """N = 1 in plain floats (NumPy's per-call cost would dominate a single robot)."""
@@ -473,12 +564,15 @@ class BatchPlant:
         a1, a2 = float(self.wheel_angle_rad[0, 0]), float(self.wheel_angle_rad[0, 1])
         m, iz = body.mass, body.moment
         skid_any = lift_any = False
+        wheels = None
+        if self.traction == "friction_circle":
+            wheels = (*self.wheel_spin_rad_per_s[0].tolist(), *self.wheel_slip[0].tolist())
         for _ in range(n_substeps):
             th = body.angle
             vx, vy = body.velocity
             w = body.angular_velocity
-            vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(
-                ScalarMath, model, th, vx, vy, w, c1, c2, dt
+            vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
+                ScalarMath, model, th, vx, vy, w, c1, c2, dt, wheels
             )
             a1 += d1
             a2 += d2
@@ -488,6 +582,9 @@ class BatchPlant:
             body.torque = iz * (wn - w) / dt
             space.step(dt)
         self.wheel_angle_rad[0] = (a1, a2)
+        if wheels is not None:
+            self.wheel_spin_rad_per_s[0] = wheels[:2]
+            self.wheel_slip[0] = wheels[2:]
         x, y = body.position
         th = body.angle
         vx, vy = body.velocity
@@ -550,7 +647,10 @@ class BatchPlant:
 
     # ------------------------------------------------------------------------------------------
     def wheel_rates(self) -> np.ndarray:
-        """True wheel spin rates (N, 2: right, left) in rad/s."""
+        """True wheel spin rates (N, 2: right, left) in rad/s (with no slip, the rolling rates
+        of the body's motion)."""
+        if self.traction == "friction_circle":
+            return self.wheel_spin_rad_per_s.copy()
         lw = (self.params.half_track_m * self.w_rad_per_s)[:, None] * _RIGHT_LEFT
         return (self.v_m_per_s[:, None] + lw) / self.radii_m
 
@@ -664,6 +764,7 @@ class PymunkPlant:
     dt: physics sub-step in seconds (default 0.01 s).
     radius_right_m, radius_left_m: the plant's true driven-wheel radii (default: nominal R).
     weights: minimum-norm weights of the dynamics (3-15).
+    traction: ``"no_slip"`` or ``"friction_circle"`` (see :class:`BatchPlant`).
     """
 
     def __init__(
@@ -674,10 +775,11 @@ class PymunkPlant:
         radius_right_m: float | None = None,
         radius_left_m: float | None = None,
         weights: DynamicsWeights = DEFAULT_WEIGHTS,
+        traction: str = "no_slip",
     ) -> None:
         self.params = params
         self.world = world
-        self.batch = BatchPlant(1, params, dt, weights)
+        self.batch = BatchPlant(1, params, dt, weights, traction)
         self.dt = self.batch.dt
         self._radii = (radius_right_m, radius_left_m)
         self.batch.place(0, params, world, (0.0, 0.0, 0.0), 0.0, *self._radii)

@@ -24,6 +24,12 @@ class ScalarMath:
     hypot = staticmethod(math.hypot)
     arctan2 = staticmethod(math.atan2)
     isnan = staticmethod(math.isnan)
+    sqrt = staticmethod(math.sqrt)
+    tanh = staticmethod(math.tanh)
+
+    @staticmethod
+    def sign(x):
+        return float((x > 0) - (x < 0))
 
     @staticmethod
     def where(cond, a, b):

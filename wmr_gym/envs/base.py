@@ -26,6 +26,10 @@ Options (keyword arguments of ``gym.make`` and ``gym.make_vec``), validated; an 
                            half-ranges: ``mass``, ``inertia``, ``friction``, ``wheel_radius``
 ``physics_dt``, ``control_dt``  seconds, see Rates
 ``params``                 a :class:`~wmr_gym.params.RobotParams` (default: Table 1)
+``traction``               ``"no_slip"`` (default: the thesis's rolling wheels, whatever the
+                           torque) or ``"friction_circle"`` (each driven wheel's floor force
+                           within mu N; beyond it the wheel spins or locks and the encoders
+                           count its spin: see :mod:`wmr_gym.plant`)
 =========================  =====================================================================
 
 Randomness comes only from ``self.np_random`` (seeded by ``reset(seed=...)``): layouts, starts,

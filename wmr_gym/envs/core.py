@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..params import THESIS_PARAMS, RobotParams
-from ..plant import BatchPlant, action_order, wheels_from_action
+from ..plant import TRACTION_MODES, BatchPlant, action_order, wheels_from_action
 from ..sensors import EncoderBatch, SonarBatch
 from ..tasks.base import Episode, ScalarMath, StepResult, Task, finite_option
 from ..world import WallBatch, World
@@ -44,6 +44,7 @@ COMMON_OPTIONS = frozenset(
         "physics_dt",
         "control_dt",
         "params",
+        "traction",
     }
 )
 
@@ -82,6 +83,7 @@ class EnvConfig:
     physics_dt: float = DEFAULT_PHYSICS_DT
     control_dt: float = DEFAULT_CONTROL_DT
     n_substeps: int = 5
+    traction: str = "no_slip"
 
     @classmethod
     def from_options(
@@ -97,6 +99,7 @@ class EnvConfig:
         physics_dt: float = DEFAULT_PHYSICS_DT,
         control_dt: float = DEFAULT_CONTROL_DT,
         params: RobotParams | None = None,
+        traction: str = "no_slip",
     ) -> EnvConfig:
         if params is not None and not isinstance(params, RobotParams):
             raise ValueError(f"option params must be a RobotParams, got {params!r}")
@@ -105,6 +108,8 @@ class EnvConfig:
         lim = finite_option("torque_limit_nm", torque_limit_nm, 0.0, base.motor_torque_max_nm)
         if lim <= 0:
             raise ValueError(f"option torque_limit_nm must be > 0, got {torque_limit_nm!r}")
+        if not (isinstance(traction, str) and traction in TRACTION_MODES):
+            raise ValueError(f"option traction must be one of {TRACTION_MODES}, got {traction!r}")
         pdt = finite_option("physics_dt", physics_dt, 1e-5, 1.0)
         cdt = finite_option("control_dt", control_dt, 1e-5, 10.0)
         n = round(cdt / pdt)
@@ -132,6 +137,7 @@ class EnvConfig:
             physics_dt=pdt,
             control_dt=cdt,
             n_substeps=int(n),
+            traction=traction,
         )
 
     @staticmethod
@@ -239,7 +245,7 @@ class Sim:
         self.scalar = scalar
         self.r: Any = 0 if scalar else slice(None)
         base = config.base_params
-        self.plant = BatchPlant(n, base, config.physics_dt)
+        self.plant = BatchPlant(n, base, config.physics_dt, traction=config.traction)
         self.walls = WallBatch(n)
         # ray casts and clearances: pymunk's queries for a few robots (C, one call per ray),
         # NumPy over all robots at once for many; the two are tested equal
