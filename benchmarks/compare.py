@@ -161,9 +161,10 @@ def markdown(rows: list[dict]) -> str:
     head = (
         "| env | controller | success [95% CI] | time to goal (s) | x task bound | x own plan | "
         "final pos (m) | final heading (deg) | wall RMS straight (m) | wall RMS corners (m) | "
-        "peak tau (N m) | at limit | energy (kJ) | collisions [95% CI] |"
+        "peak tau (N m) | at limit | beyond grip | castor lifted | energy (kJ) | "
+        "collisions [95% CI] |"
     )
-    lines = [head, "|" + "---|" * 14]
+    lines = [head, "|" + "---|" * 16]
 
     def f(r, key, scale=1.0, digits=2, pct=False):
         m = _num(r.get(key))
@@ -188,7 +189,9 @@ def markdown(rows: list[dict]) -> str:
             f"{f(r, 'tracking_error_rms_straight_m', digits=3)} | "
             f"{f(r, 'tracking_error_rms_corner_m', digits=3)} | "
             f"{f(r, 'peak_torque_nm', digits=1)} | "
-            f"{f(r, 'saturated_fraction', pct=True)} | {f(r, 'energy_j', 1e-3, 1)} | "
+            f"{f(r, 'saturated_fraction', pct=True)} | "
+            f"{f(r, 'beyond_grip_fraction', pct=True)} | "
+            f"{f(r, 'castor_lifted_fraction', pct=True)} | {f(r, 'energy_j', 1e-3, 1)} | "
             f"{f(r, 'collision_rate', pct=True)} |"
         )
     return "\n".join(lines)

@@ -31,6 +31,7 @@ import wmr_gym  # noqa: F401
 from wmr_gym.controllers import ThesisPointToPose, ThesisWallFollow, TimeOptimalPointToPose
 from wmr_gym.params import THESIS_PARAMS
 from wmr_gym.trajectories import (
+    peak_torque,
     reference_torques,
     thesis_eta_squared,
     thesis_reference,
@@ -45,6 +46,50 @@ THESIS_REPORTED = {  # SPEC 7; the "scaler" the thesis prints is eta^2
     20.0: {"peak": 40.92, "scaler": 0.73, "travel": None, "error": (-0.020, 0.011, 0.0)},
 }
 METHODS = ("thesis", "uniform", "time_optimal")
+#: the hypothesis for the thesis's 35.84 N m (issue 13): a much shorter acceleration phase
+HYPOTHESIS_ACCEL_S = 0.05
+
+
+def _peak_unscaled(load: float, accel_s: float) -> float:
+    params = THESIS_PARAMS.replace(load_mass_kg=load)
+    return peak_torque(params, thesis_reference(duration_s=17.0, accel_time_s=accel_s))[0]
+
+
+def acceleration_hypothesis() -> list[dict[str, Any]]:
+    """Which acceleration phase reproduces the thesis's peak torque? Rows for the stated 0.5 s,
+    the hypothesised 0.05 s, and the phase fitted (bisection) so that the no-load peak is the
+    thesis's 35.84 N m; each at 0 and 20 kg with the thesis's rule (eta^2 = 30 / peak), the
+    start acceleration the trapezoid demands, and the tyres' straight-line grip limit."""
+    target = THESIS_REPORTED[0.0]["peak"]
+    lo, hi = 0.01, 0.5  # the peak falls as the phase lengthens
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _peak_unscaled(0.0, mid) > target else (lo, mid)
+    fitted = 0.5 * (lo + hi)
+    rows = []
+    for label, accel in (("stated", 0.5), ("hypothesis", HYPOTHESIS_ACCEL_S), ("fitted", fitted)):
+        for load in (0.0, 20.0):
+            params = THESIS_PARAMS.replace(load_mass_kg=load)
+            ref = thesis_reference(duration_s=17.0, accel_time_s=accel)
+            res = thesis_scaling(params, ref)
+            half = 0.5 * params.weight_n  # the driven pair's share of the weight
+            rows.append(
+                {
+                    "reading": label,
+                    "accel_time_s": accel,
+                    "load_kg": load,
+                    "peak_torque_unscaled_nm": res.peak_torque_unscaled_nm,
+                    "eta": res.eta,
+                    "eta_squared": res.eta**2,
+                    "travel_time_s": res.travel_time_s,
+                    "start_accel_m_per_s2": ref.timing.v_max / accel,
+                    "grip_accel_m_per_s2": params.tire_friction_coeff * half / params.total_mass_kg,
+                    "thesis_peak_nm": THESIS_REPORTED[load]["peak"],
+                    "thesis_scaler": THESIS_REPORTED[load]["scaler"],
+                    "thesis_travel_s": THESIS_REPORTED[load]["travel"],
+                }
+            )
+    return rows
 
 
 def _scale(params, ref, method):
@@ -52,7 +97,7 @@ def _scale(params, ref, method):
         return thesis_scaling(params, ref)
     if method == "uniform":
         return uniform_scaling(params, ref)
-    return time_optimal_scaling(params, ref, grip=True)
+    return time_optimal_scaling(params, ref, grip=True, support=True)
 
 
 def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float = 3.0):
@@ -326,10 +371,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         }
         for load, v in THESIS_REPORTED.items()
     }
+    hypothesis = acceleration_hypothesis()
     figs = [] if args.no_figures else figures(out, refs, runs, wf_runs)
     elapsed = time.perf_counter() - t0
     machine = f"{platform.machine()} {platform.system()}, Python {platform.python_version()}"
-    md = render_markdown(p2p, fast, wf_recs, arithmetic, figs, machine, elapsed)
+    md = render_markdown(p2p, fast, wf_recs, arithmetic, figs, machine, elapsed, hypothesis)
     (out / "thesis.md").write_text(md)
     print(md)
     result = {
@@ -337,6 +383,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "fast_reference": fast,
         "wall_follow": wf_recs,
         "thesis_arithmetic": arithmetic,
+        "acceleration_hypothesis": hypothesis,
         "machine": machine,
         "elapsed_s": elapsed,
     }
@@ -345,7 +392,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     return result
 
 
-def render_markdown(p2p, fast, wf, arithmetic, figs, machine, elapsed) -> str:
+def render_markdown(p2p, fast, wf, arithmetic, figs, machine, elapsed, hypothesis=()) -> str:
     L = ["# The thesis's chapter 6, reproduced", ""]
     L.append(
         f"`python -m benchmarks.thesis`, one deterministic run (seed 0) on {machine}, "
@@ -371,6 +418,31 @@ def render_markdown(p2p, fast, wf, arithmetic, figs, machine, elapsed) -> str:
     L += [
         "",
         "The scaler the thesis prints is eta^2: its own travel time 18.58 s follows only that way.",
+        "",
+        "## Which reference gives the thesis's 35.84 N m?",
+        "",
+        "The same path and 17 s trapezoid with three acceleration phases: the 0.5 s the thesis "
+        "states, the 0.05 s hypothesis, and the phase fitted so that the no-load peak is "
+        "35.84 N m; the thesis's rule (eta^2 = 30 / peak) applied to each.",
+        "",
+        "| reading | accel phase (s) | load | peak (N m) | eta | eta^2 | travel (s) | thesis: peak, "
+        "scaler, travel | start accel (m/s^2) | tyre grip limit (m/s^2) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for h in hypothesis:
+        travel = f", {h['thesis_travel_s']} s" if h["thesis_travel_s"] else ""
+        L.append(
+            f"| {h['reading']} | {h['accel_time_s']:.4f} | {h['load_kg']:.0f} kg | "
+            f"{h['peak_torque_unscaled_nm']:.2f} | {h['eta']:.3f} | {h['eta_squared']:.3f} | "
+            f"{h['travel_time_s']:.2f} | {h['thesis_peak_nm']}, {h['thesis_scaler']}{travel} | "
+            f"{h['start_accel_m_per_s2']:.2f} | {h['grip_accel_m_per_s2']:.2f} |"
+        )
+    L += [
+        "",
+        "Only a start phase of about 0.05 s brings the peak near the thesis's: its 35.84 N m "
+        "needs a start acceleration more than twice what the tyres can transmit "
+        "(mu g / 2 with mu = 0.8), so the thesis's reference is one no real robot of Table 1 "
+        "could drive without spinning its wheels.",
         "",
         "## Point to pose: scaling and tracking in the plant",
         "",

@@ -41,8 +41,7 @@ def test_thesis_benchmark_writes_table_figures_and_json(tmp_path):
     for r in wf:
         assert {"case", "final_distance_error_m", "final_heading_error_deg"} <= set(r)
         assert abs(r["final_distance_error_m"]) < 0.02 and r["time_to_converge_s"] is not None
-    # the thesis's arithmetic, and the eta^2 rule overshooting where it must slow down
-    assert math.isclose(data["thesis_arithmetic"]["0.0"]["travel_time_s"], 18.58, abs_tol=0.005)
+    # the eta^2 rule overshooting where it must slow down
     fast = {r["method"]: r for r in data["fast_reference"] if r["load_kg"] == 0.0}
     assert fast["thesis"]["torque_violation_nm"] > 0 and fast["uniform"]["torque_violation_nm"] == 0
     for f in (
@@ -74,6 +73,31 @@ def test_thesis_benchmark_writes_table_figures_and_json(tmp_path):
         )
         return float(np.max(np.abs([sol.tau_right, sol.tau_left])))
 
+    # which acceleration phase reproduces the thesis's 35.84 N m: every row re-checked here on
+    # its own reference, the thesis's rule applied by hand
+    hyp = {(h["reading"], h["load_kg"]): h for h in data["acceleration_hypothesis"]}
+    assert {k[0] for k in hyp} == {"stated", "hypothesis", "fitted"}
+    for (_reading, load), h in hyp.items():
+        href = thesis_reference(duration_s=17.0, accel_time_s=h["accel_time_s"])
+        hr = href.sample(np.linspace(0.0, href.duration, 34001))
+        sol = inverse_dynamics(
+            THESIS_PARAMS.replace(load_mass_kg=load), hr["v"], hr["w"], hr["vdot"], hr["wdot"]
+        )
+        tau = np.concatenate([sol.tau_right, sol.tau_left])
+        assert h["peak_torque_unscaled_nm"] == pytest.approx(np.max(np.abs(tau)), rel=2e-3)
+        eta2 = 30.0 / np.max(tau)  # the thesis's rule (5-7); the peak is a positive torque
+        assert h["eta_squared"] == pytest.approx(eta2, rel=2e-3)
+        assert h["travel_time_s"] == pytest.approx(17.0 / math.sqrt(eta2), rel=2e-3)
+        assert h["start_accel_m_per_s2"] == pytest.approx(np.max(hr["vdot"]), rel=1e-6)
+    assert hyp[("stated", 0.0)]["peak_torque_unscaled_nm"] < 6.0  # 0.5 s: nowhere near
+    fitted = hyp[("fitted", 0.0)]
+    assert fitted["peak_torque_unscaled_nm"] == pytest.approx(35.84, abs=0.01)
+    assert fitted["travel_time_s"] == pytest.approx(18.58, abs=0.01)  # the thesis's time
+    assert 0.045 < fitted["accel_time_s"] < 0.05
+    for reading in ("hypothesis", "fitted"):  # a start no tyre of mu = 0.8 can deliver
+        h = hyp[(reading, 0.0)]
+        assert h["start_accel_m_per_s2"] > 2.0 * h["grip_accel_m_per_s2"]
+    assert "## Which reference gives the thesis's 35.84 N m?" in (out / "thesis.md").read_text()
     for row in p2p:
         assert row["peak_torque_unscaled_nm"] == pytest.approx(peak(1.0, row["load_kg"]), rel=1e-3)
         if row["method"] in ("thesis", "uniform"):

@@ -154,3 +154,61 @@ def test_time_optimal_agrees_with_toppra_where_its_assumptions_hold():
     ours = time_optimal_scaling(p, Reference(path, TrapezoidTiming(path.length, 17.0, 0.5)))
     assert traj is not None
     assert ours.travel_time_s == pytest.approx(traj.duration, rel=0.02)
+
+
+def _resimulated_min_normal_loads(p, ref):
+    """Drive the pymunk plant open loop with the reference's inverse-dynamics torques (sampled
+    at the middle of each 10 ms sub-step) and return each contact's smallest normal load (N)."""
+    from wmr_gym.plant import PymunkPlant
+
+    plant = PymunkPlant(p, dt=0.01)
+    t = np.arange(0.0, ref.duration, plant.dt)
+    r = ref.sample(t + 0.5 * plant.dt)
+    sol = inverse_dynamics(p, r["v"], r["w"], r["vdot"], r["wdot"])
+    low = np.full(4, np.inf)
+    for t1, t2 in zip(sol.tau_right, sol.tau_left, strict=True):
+        plant.step(float(t1), float(t2), 1)
+        low = np.minimum(low, plant.normal_loads_n)
+    end = plant.pose
+    assert math.hypot(end[0] - 1.5, end[1] - 7.0) < 0.2  # it did drive the plan
+    return low
+
+
+@pytest.mark.parametrize("load", [0.0, 20.0])
+def test_time_optimal_retiming_with_support_keeps_every_normal_load_non_negative(load):
+    p = P.replace(load_mass_kg=load)
+    ref = thesis_reference()
+    free = time_optimal_scaling(p, ref, grip=True)
+    held = time_optimal_scaling(p, ref, grip=True, support=True)
+    # without the constraint the plan brakes hard enough to tip the robot onto its front castor
+    assert _resimulated_min_normal_loads(p, free.reference)[3] < -10.0
+    low = _resimulated_min_normal_loads(p, held.reference)
+    assert np.all(low >= -0.01 * p.weight_n / 4), low  # re-simulated: within 1 % of Mg/4
+    # on the fine check grid of the plan itself, every load >= 0 (to the grid's tolerance)
+    sol = inverse_dynamics(
+        p,
+        *(
+            held.reference.sample(held.reference.grid(0.0005))[q]
+            for q in ("v", "w", "vdot", "wdot")
+        ),
+    )
+    assert min(sol.n_right.min(), sol.n_left.min(), sol.n_front.min(), sol.n_rear.min()) > -0.5
+    assert held.violation_nm < 0.01 and held.travel_time_s >= free.travel_time_s
+
+
+def test_time_optimal_baseline_plans_keep_every_normal_load_non_negative():
+    from wmr_gym.controllers import TimeOptimalPointToPose
+    from wmr_gym.trajectories import task_bound
+
+    p = P.replace(load_mass_kg=20.0)
+    goal = (1.5, 7.0, math.pi / 2)
+    kw = {"families": ("forward",), "tangent_scale": 1.0}
+    ctrl = TimeOptimalPointToPose(params=p, **kw)
+    free = task_bound(p, (0.0, 0.0, 0.0), goal, margin=0.95, grip_fraction=0.95, **kw).plan
+    for plan, lowest in ((ctrl.plan((0.0, 0.0, 0.0), goal), -0.5), (free, -math.inf)):
+        ref = plan.references[0]
+        r = ref.sample(ref.grid(0.001))
+        sol = inverse_dynamics(p, r["v"], r["w"], r["vdot"], r["wdot"])
+        low = min(sol.n_front.min(), sol.n_rear.min(), sol.n_right.min(), sol.n_left.min())
+        assert low > lowest
+    assert low < -10.0  # the same plan without the constraint would tip the robot

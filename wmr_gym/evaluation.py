@@ -56,6 +56,11 @@ class EpisodeRecord:
     energy_j: float
     collision: bool
     collision_at_corner: bool  # wall following: the collision was within the corner zone
+    #: fraction of control steps with a driven wheel's floor force beyond mu N (no_slip: the
+    #: rolling the model assumes would need more than the tyre holds; friction_circle: sliding)
+    beyond_grip_fraction: float = 0.0
+    #: fraction of control steps with a castor's normal load below zero (the robot would tip)
+    castor_lifted_fraction: float = 0.0
     trajectory: list[tuple[float, ...]] = field(default_factory=list, repr=False)
 
     def as_dict(self, with_trajectory: bool = False) -> dict[str, Any]:
@@ -154,7 +159,7 @@ def run_episode(
     state, start = None, True
     u = env.unwrapped
     traj = [tuple(map(float, info["pose"]))] if record_trajectory else []
-    steps, peak, sat = 0, 0.0, 0
+    steps, peak, sat, grip, lift = 0, 0.0, 0, 0, 0
     sq = {"all": [0.0, 0], "straight": [0.0, 0], "corner": [0.0, 0]}
     acquired = False
     near = None
@@ -176,6 +181,8 @@ def run_episode(
         steps += 1
         peak = max(peak, float(np.max(np.abs(info["motor_torque"]))))
         sat += bool(np.any(info["saturated"]))
+        grip += bool(info["traction_exceeds_friction"])
+        lift += bool(info["castor_lifted"])
         at_corner = near is not None and near(float(info["pose"][0]), float(info["pose"][1]))
         if info["collision"] and not collision:
             collision_at_corner = at_corner
@@ -240,6 +247,8 @@ def run_episode(
         energy_j=float(info["energy_j"]),
         collision=collision,
         collision_at_corner=collision_at_corner,
+        beyond_grip_fraction=grip / steps,
+        castor_lifted_fraction=lift / steps,
         trajectory=traj,
     )
 
@@ -257,6 +266,8 @@ METRICS = (
     "tracking_error_rms_corner_m",
     "peak_torque_nm",
     "saturated_fraction",
+    "beyond_grip_fraction",
+    "castor_lifted_fraction",
     "energy_j",
     "collision_rate",
     "corner_collision_rate",
@@ -269,6 +280,8 @@ PHYSICAL_RANGE = {
     "collision_rate": (0.0, 1.0),
     "corner_collision_rate": (0.0, 1.0),
     "saturated_fraction": (0.0, 1.0),
+    "beyond_grip_fraction": (0.0, 1.0),
+    "castor_lifted_fraction": (0.0, 1.0),
 }  # every other metric: [0, inf)
 
 #: which episodes each mean is over (the rest are counted in ``<metric>_excluded``)

@@ -3,7 +3,8 @@
 On the first observation it builds the plan families of :mod:`wmr_gym.trajectories.plans`
 (forward or reverse Hermite paths, turns on the spot, straight lines) from the dead-reckoned
 start to the goal, retimes each time-optimally within ``margin`` x the motor torque limits and
-``margin`` x the tyres' lateral grip (the rest is left to the feedback), and drives the fastest.
+``margin`` x the tyres' lateral grip, with every normal load >= 0 (no castor lifts; the rest is
+left to the feedback), and drives the fastest.
 Tracking is the thesis's: inverse-dynamics feed-forward plus PD on the control point
 (``b`` ahead of the centre of mass; ``b`` behind it while backing up, so the heading's internal
 dynamics stay stable). After the plan, a **hold** regulates the remaining position error along
@@ -102,7 +103,8 @@ class TimeOptimalPointToPose(_Controller):
         return a / peak
 
     def plan(self, start, goal) -> Plan:
-        """The fastest family's plan within the margin (torque and grip)."""
+        """The fastest family's plan within the margin (torque and grip), with every normal
+        load >= 0."""
         bound = task_bound(
             self.params,
             start,
@@ -111,6 +113,7 @@ class TimeOptimalPointToPose(_Controller):
             margin=self.margin,
             grip_fraction=self.margin,
             tangent_scale=self.tangent_scale,
+            support=True,  # every normal load >= 0: no castor lifts (issue 13)
         )
         assert bound.plan is not None
         self.last_plan = bound.plan

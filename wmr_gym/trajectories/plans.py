@@ -168,18 +168,26 @@ def retime_path(
     grip_fraction: float = 1.0,
     n_grid: int | None = None,
     refinements: int = 2,
+    support: bool = False,
 ) -> tuple[ScalingResult | None, int]:
     """Time-optimal retiming of one path from rest to rest: ``(result or None, refinements)``.
 
     The grid starts at ``n_grid`` (default by path kind, :data:`GRID`) and doubles up to
     ``refinements`` times while the phase-plane profile gets stuck; ``None`` if it still does.
+    ``support=True`` keeps every normal load >= 0 (see :func:`time_optimal_scaling`).
     """
     n = n_grid or GRID[_kind(path)]
     dummy = Reference(path, TrapezoidTiming(path.length, 10.0, 0.5))
     for r in range(refinements + 1):
         try:
             res = time_optimal_scaling(
-                params, dummy, n_grid=n, grip=grip, margin=margin, grip_fraction=grip_fraction
+                params,
+                dummy,
+                n_grid=n,
+                grip=grip,
+                margin=margin,
+                grip_fraction=grip_fraction,
+                support=support,
             )
             return res, r
         except ValueError:
@@ -270,6 +278,7 @@ def task_bound(
     margin: float = 1.0,
     grip_fraction: float = 1.0,
     tangent_scale: float | None = None,
+    support: bool = False,
 ) -> TaskBound:
     """Time-optimal time (s) to the goal pose: the minimum over the plan families.
 
@@ -284,6 +293,10 @@ def task_bound(
     short of the pose it is measured against); motions outside these families (blended turns
     while moving between segments, skidding). It is therefore the best time known over these
     plans, a bound for controllers that drive such plans, not a proof over every motion.
+    ``support=True`` adds "every normal load >= 0" (the robot does not tip); off by default,
+    because the rigid plant does not enforce it (a controller may brake harder than a real robot
+    could without tipping), so the bound without it is the one no controller can beat in the
+    plant. The time-optimal baseline plans with it on.
     """
     geo = plan_families(start, goal, families, tangent_scale)
     times: dict[str, float] = {}
@@ -292,7 +305,13 @@ def task_bound(
     best: Plan | None = None
     for fam, paths in geo.items():
         plan, r = retime_plan(
-            params, fam, paths, grip=grip, margin=margin, grip_fraction=grip_fraction
+            params,
+            fam,
+            paths,
+            grip=grip,
+            margin=margin,
+            grip_fraction=grip_fraction,
+            support=support,
         )
         refined += r
         if plan is None:

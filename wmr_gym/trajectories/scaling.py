@@ -147,13 +147,15 @@ def uniform_scaling(
     return _result("uniform", params, ref, new, lo, check_dt)
 
 
-def _accel_bounds(params, coeffs, sd, lo_lim, hi_lim, grip=False, grip_fraction=1.0):
+def _accel_bounds(params, coeffs, sd, lo_lim, hi_lim, grip=False, grip_fraction=1.0, support=False):
     """Admissible path accelerations [alpha, beta] at (s, s') for both motors (arrays).
 
     ``coeffs`` are the path's rate coefficients at the points (see ``coeff_rates``). With
     ``grip``, states whose centripetal force exceeds the tyre friction on the driven wheels,
     ``|F1y + F2y| > grip_fraction mu (N1 + N2)``, are inadmissible (alpha > beta): the plant
-    skids there.
+    skids there. With ``support``, every contact's normal load (both driven wheels and both
+    castors) must stay >= 0 (a negative one means the robot would tip; the rigid model keeps it
+    down): the loads are affine in s'' too, so each gives one more bound.
     """
     zero = 0.0 * np.asarray(sd, dtype=float)
     c = inverse_dynamics(params, *coeff_rates(coeffs, sd, zero))  # s'' = 0
@@ -172,6 +174,22 @@ def _accel_bounds(params, coeffs, sd, lo_lim, hi_lim, grip=False, grip_fraction=
         bad = ~(pos | neg) & ((b > hi_lim) | (b < lo_lim))
         alpha = np.where(bad, np.inf, alpha)
         beta = np.where(bad, -np.inf, beta)
+    if support:
+        for n0, n1 in (
+            (c.n_right, c1.n_right),
+            (c.n_left, c1.n_left),
+            (c.n_front, c1.n_front),
+            (c.n_rear, c1.n_rear),
+        ):
+            a = np.asarray(n1 - n0, dtype=float)  # N = a s'' + n0 >= 0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                edge = -n0 / a
+            pos, neg = a > 1e-12, a < -1e-12
+            alpha = np.where(pos, np.maximum(alpha, edge), alpha)
+            beta = np.where(neg, np.minimum(beta, edge), beta)
+            bad = ~(pos | neg) & (n0 < 0)
+            alpha = np.where(bad, np.inf, alpha)
+            beta = np.where(bad, -np.inf, beta)
     if grip:
         mu = grip_fraction * params.tire_friction_coeff
         skid = np.abs(c.fy_right + c.fy_left) > mu * (c.n_right + c.n_left)
@@ -189,6 +207,7 @@ def time_optimal_scaling(
     iterations: int = 3,
     grip: bool = False,
     grip_fraction: float = 1.0,
+    support: bool = False,
 ) -> ScalingResult:
     """Time-optimal retiming along ``ref.path`` from rest to rest within ``margin`` x the limits.
 
@@ -209,7 +228,9 @@ def time_optimal_scaling(
     The profile is the pointwise largest one that can still stop, so it is never slower than a
     uniform scaling of the same path under the same constraints. ``grip=True`` adds the tyres'
     lateral friction limit (the plant skids beyond it; the thesis's model has no such limit),
-    which the torque limit alone does not imply on curves at speed. Between grid points the torque is not constrained; the
+    which the torque limit alone does not imply on curves at speed. ``support=True`` adds
+    "every normal load >= 0" (no castor or wheel lifts: braking hard from speed would tip the
+    robot forward onto its front castor, lifting the rear one). Between grid points the torque is not constrained; the
     re-check on the fine time grid (``violation_nm``) measures what that costs (a few mN m at the
     default grid). ``profiles`` on the result holds the grid, the curve and both passes.
     """
@@ -221,7 +242,7 @@ def time_optimal_scaling(
 
     def bounds(k, sd):
         return _accel_bounds(
-            params, tuple(c[k] for c in co), sd, lo_lim, hi_lim, grip, grip_fraction
+            params, tuple(c[k] for c in co), sd, lo_lim, hi_lim, grip, grip_fraction, support
         )
 
     # 1. maximum velocity curve (in s')
