@@ -31,6 +31,32 @@ def test_plant_agrees_with_analytic_model_on_open_floor(seed, load):
     assert math.hypot(ref[-1, 0], ref[-1, 1]) > 0.1  # it did move
 
 
+def _plant_vs_model(seed, dt, amp=10.0, hold=0.25, load=0.0):
+    """(position error m, heading error deg) after 10 s of random torques held ``hold`` s."""
+    p = P.replace(load_mass_kg=load)
+    rng = np.random.default_rng(seed)
+    tq = rng.uniform(-amp, amp, size=(round(10.0 / hold), 2))
+    ref = rollout(p, tq, hold, substeps=50)
+    plant = PymunkPlant(p, None, dt=dt)
+    for t1, t2 in tq:
+        plant.step(t1, t2, round(hold / dt))
+        assert not plant.skidding
+    x, y, th = plant.pose
+    return math.hypot(x - ref[-1, 0], y - ref[-1, 1]), abs(math.degrees(th - ref[-1, 2]))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_plant_vs_model_with_hard_torques_up_to_the_traction_limit_is_first_order(seed):
+    # +/-10 N m (the traction limit is mu (Mg/4) R / beta = 10.9 N m) held 0.25 s for 10 s: the
+    # plant's semi-implicit Euler is first order in dt (errors halve with the step), within
+    # 1.2 cm and 0.5 deg at the default 0.01 s, within 1 cm and 0.5 deg at 0.005 s
+    e10, h10 = _plant_vs_model(seed, 0.01)
+    e5, h5 = _plant_vs_model(seed, 0.005)
+    assert e10 < 0.012 and h10 < 0.5
+    assert e5 < 0.01 and h5 < 0.5
+    assert 0.4 < e5 / e10 < 0.6  # first order, not second (which would give 0.25)
+
+
 def test_nan_and_inf_torque_raise_and_leave_state_intact():
     plant = PymunkPlant(P)
     plant.step(1.0, 1.0, 10)
@@ -284,3 +310,51 @@ def test_friction_circle_in_the_envs_reports_wheelspin_and_dead_reckoning_drifts
         vinfo["wheel_speed_rad_per_s"][0], info["wheel_speed_rad_per_s"], rtol=1e-9
     )
     assert vinfo["traction_exceeds_friction"].all()
+
+
+# --- motor torque-speed line (issue 13) --------------------------------------------------------
+
+
+@pytest.mark.parametrize("traction", ["no_slip", "friction_circle"])
+def test_dc_motor_line_limits_top_speed_to_its_closed_form(traction):
+    w0 = 300.0  # motor rad/s at no load
+    p = P.replace(motor_no_load_speed_rad_per_s=w0)
+    plant = PymunkPlant(p, traction=traction)
+    for _ in range(80):
+        plant.step(30.0, 30.0, 50)  # 40 s at full command: steady
+    # per wheel: beta T (1 - beta om / w0) = (xi_v / 2) R^2 om + R (xi_c + 2 xi_r) Mg / 4
+    r, beta, t = p.wheel_radius_m, p.gear_ratio, p.motor_torque_max_nm
+    c = 0.5 * p.viscous_friction_kg_per_s * r * r
+    fric = r * (p.coulomb_friction_coeff + 2 * p.rolling_friction_coeff) * p.weight_n / 4
+    om = (beta * t - fric) / (c + beta * beta * t / w0)
+    assert plant.wheel_rates()[0] == pytest.approx(om, rel=2e-3)
+    assert plant.v_m_per_s == pytest.approx(om * r, rel=2e-3)
+    assert plant.applied_torque_nm[0] == pytest.approx(t * (1 - beta * om / w0), rel=2e-3)
+    assert plant.saturated[0]  # the line, not the command, sets the torque
+    free = PymunkPlant(P)
+    for _ in range(80):
+        free.step(30.0, 30.0, 50)
+    assert free.v_m_per_s > 2.0 * plant.v_m_per_s
+
+
+def test_dc_motor_line_in_the_vector_env_equals_the_single_env_and_is_validated():
+    import gymnasium as gym
+
+    import wmr_gym  # noqa: F401
+
+    kw = {"motor_no_load_speed_rad_per_s": 300.0, "sensor_noise": 0.0}
+    env = gym.make("WMRPointToPose-v0", **kw)
+    env.reset(seed=0)
+    venv = gym.make_vec("WMRPointToPose-v0", 2, vectorization_mode="vector_entry_point", **kw)
+    venv.reset(seed=0)
+    for _ in range(10):  # 0.5 s at full command, on the open floor
+        _, _, term, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+        _, _, _, _, vinfo = venv.step(np.ones((2, 2), dtype=np.float32))
+        assert not term
+    np.testing.assert_allclose(vinfo["motor_torque"][0], info["motor_torque"], rtol=1e-9)
+    assert np.all(info["motor_torque"] < 25.0) and info["velocity"][0] > 2.0
+    for bad in (0.0, -5.0, math.nan):
+        with pytest.raises(ValueError, match="motor_no_load_speed_rad_per_s"):
+            gym.make("WMRPointToPose-v0", motor_no_load_speed_rad_per_s=bad)
+    with pytest.raises(ValueError, match="motor_no_load_speed_rad_per_s"):
+        P.replace(motor_no_load_speed_rad_per_s=-math.inf)

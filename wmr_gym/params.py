@@ -29,7 +29,15 @@ the driven axle, and with ``traction="friction_circle"`` each driven wheel's who
 (``sqrt(F_x^2 + F_y^2) <= mu N_i``). At rest each driven wheel carries Mg/4 = 303 N, so it can
 push 243 N, while the motor at 30 N m drives it with beta tau / R = 667 N: the torque limit
 binds only past the tyres' grip (straight-line grip limit mu g / 2 = 3.9 m/s^2). The thesis has
-no tyre friction (no slip). Table 1 gives no gear or motor-rotor inertia; a sliding wheel spins
+no tyre friction (no slip).
+
+Motor speed. Table 1 gives a torque limit and no motor speed: by default nothing limits speed
+but the viscous drive-train friction, so full torque balances it only at
+``max_straight_speed_m_per_s`` = 2 beta tau_max / (R xi_v) = 33 m/s (the time-optimal plans of
+the benchmark reach about 8.7 m/s, about 4.7 kW per motor). ``motor_no_load_speed_rad_per_s``
+(finite) adds a DC motor's torque-speed line: at motor speed ``beta om`` the torque is within
+``[-T (1 + beta om / om0), T (1 - beta om / om0)]`` clipped to the limits ``+/-T``, so the
+wheels cannot turn faster than ``om0 / beta``. Table 1 gives no gear or motor-rotor inertia; a sliding wheel spins
 with the wheel's own inertia m_w R^2 / 2 (the no-slip model's wheel equation 1-2).
 """
 
@@ -96,13 +104,18 @@ class RobotParams:
     friction_smoothing_speed_m_per_s: float = 0.02  # Coulomb/rolling use tanh(v / this)
     gravity_m_per_s2: float = 9.81
     yaw_inertia_scale: float = 1.0  # multiplies the computed yaw inertia (domain randomisation)
+    #: DC motor torque-speed line: the motor shaft speed (rad/s) at which the available torque
+    #: falls to zero (stall torque = the torque limit); ``inf`` (default): off, no speed limit
+    motor_no_load_speed_rad_per_s: float = math.inf
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"RobotParams.{f.name} must be a real number, got {value!r}")
-            if not math.isfinite(value):
+            if not math.isfinite(value) and not (
+                f.name == "motor_no_load_speed_rad_per_s" and value == math.inf
+            ):
                 raise ValueError(f"RobotParams.{f.name} must be finite, got {value!r}")
             if f.name in ("motor_torque_max_nm", "motor_torque_min_nm"):
                 continue

@@ -40,6 +40,16 @@ its circle (longitudinal force first: a spinning wheel holds nothing sideways). 
 spins, and the encoders count the spin, not the distance rolled, so dead reckoning drifts
 under wheelspin. Below the grip limit both modes give the same trajectory.
 
+Integration accuracy. The scheme is semi-implicit Euler (velocities from the forces at the
+start of the sub-step, positions with the previous velocity): **first order** in ``dt``. Against
+the analytic model (:func:`~wmr_gym.dynamics.rollout`, RK4) after 10 s of random torques
+(tests/test_plant.py): under 0.5 cm and 0.2 deg for +/-4 N m held 0.5 s; up to 1.1 cm and
+0.25 deg for +/-10 N m held 0.25 s (about the traction limit, 10.9 N m) at the default 0.01 s,
+halving with the step. A second-order scheme at the same cost per sub-step (Adams-Bashforth 2 on
+the accelerations with the history corrected for torque changes, plus trapezoidal positions)
+cuts the hard case to under 0.1 cm in a prototype; it would change the default trajectories
+(issue 13, open).
+
 Wheel encoders: each wheel's angle integrates its rolling rate ``(v +/- l_a w) / R_i`` with the
 plant's *true* radii (unequal radii are an option), so a radius mismatch bends a straight command
 into an arc that the encoders cannot see (SPEC 6).
@@ -202,6 +212,16 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     vx_new = v_new * cn - lat_new * sn
     vy_new = v_new * sn + lat_new * cn
     return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
+
+
+def _motor_line(xp, p, om, tau, lo, hi):
+    """A DC motor's torque-speed line (stall torque = the limits, no-load speed
+    ``p.motor_no_load_speed_rad_per_s`` at the motor): ``tau`` clipped to what the motor gives
+    at wheel spin ``om`` (rad/s)."""
+    k = p.gear_ratio * om / p.motor_no_load_speed_rad_per_s
+    up = xp.clip(hi * (1.0 - k), lo, hi)
+    down = xp.clip(lo * (1.0 + k), lo, hi)
+    return xp.clip(tau, down, up)
 
 
 def _circle_rest(xp, limit, fx):
@@ -517,10 +537,24 @@ class BatchPlant:
         if self.traction == "friction_circle":
             spin, slip = self.wheel_spin_rad_per_s, self.wheel_slip
             wheels = (spin[:, 0], spin[:, 1], slip[:, 0], slip[:, 1])
+        speed_line = bool(np.any(self.params.motor_no_load_speed_rad_per_s != math.inf))
+        cmd = (t1, t2)
         for _ in range(n_substeps):
             th = self.pose[:, 2].copy()
             vx, vy = self.velocity_world[:, 0], self.velocity_world[:, 1]
             w = self.w_rad_per_s
+            if speed_line:
+                spins = self.wheel_rates() if wheels is None else np.stack(wheels[:2], -1)
+                if wheels is not None:  # rolling wheels spin with the floor
+                    spins = np.where(
+                        np.stack(wheels[2:], -1) != 0, spins, self.wheel_rates_rolling()
+                    )
+                t1, t2 = (
+                    _motor_line(
+                        np, self.params, spins[:, i], cmd[i], self.torque_min_nm, self.torque_max_nm
+                    )
+                    for i in (0, 1)
+                )
             vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
                 np, model, th, vx, vy, w, t1, t2, dt, wheels
             )
@@ -538,6 +572,9 @@ class BatchPlant:
             self._read_state()
         self._diagnostics(skid_any, lat, sol, trac)
         self.castor_lifted = lift_any
+        if speed_line:
+            self.saturated = self.saturated | (np.stack([t1, t2], -1) != self.applied_torque_nm)
+            self.applied_torque_nm = np.stack([t1, t2], -1)
         if wheels is not None:
             self.wheel_spin_rad_per_s = np.stack(wheels[:2], axis=-1)
             self.wheel_slip = np.stack(wheels[2:], axis=-1)
@@ -567,10 +604,17 @@ class BatchPlant:
         wheels = None
         if self.traction == "friction_circle":
             wheels = (*self.wheel_spin_rad_per_s[0].tolist(), *self.wheel_slip[0].tolist())
+        p0 = model.params
+        speed_line = p0.motor_no_load_speed_rad_per_s != math.inf
+        t1_cmd, t2_cmd = c1, c2
         for _ in range(n_substeps):
             th = body.angle
             vx, vy = body.velocity
             w = body.angular_velocity
+            if speed_line:
+                om1, om2 = self._spins_scalar(wheels, th, vx, vy, w)
+                c1 = _motor_line(ScalarMath, p0, om1, t1_cmd, lo, hi)
+                c2 = _motor_line(ScalarMath, p0, om2, t2_cmd, lo, hi)
             vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
                 ScalarMath, model, th, vx, vy, w, c1, c2, dt, wheels
             )
@@ -582,6 +626,9 @@ class BatchPlant:
             body.torque = iz * (wn - w) / dt
             space.step(dt)
         self.wheel_angle_rad[0] = (a1, a2)
+        if speed_line:
+            self.applied_torque_nm[0] = (c1, c2)
+            self.saturated[0] = (c1 != t1, c2 != t2)
         if wheels is not None:
             self.wheel_spin_rad_per_s[0] = wheels[:2]
             self.wheel_slip[0] = wheels[2:]
@@ -600,6 +647,17 @@ class BatchPlant:
         self.lateral_slip_m_per_s[0] = lat
         self.traction_exceeds_friction[0] = trac
         self.normal_loads_n[0] = (sol.n_right, sol.n_left, sol.n_front, sol.n_rear)
+
+    def _spins_scalar(self, wheels, th, vx, vy, w) -> tuple[float, float]:
+        """Robot 0's wheel spins (rad/s) at the start of a sub-step."""
+        v = vx * math.cos(th) + vy * math.sin(th)
+        la = float(self.params.half_track_m[0])
+        r1, r2 = self.radii_m[0].tolist()
+        om1, om2 = (v + la * w) / r1, (v - la * w) / r2
+        if wheels is not None:
+            om1 = wheels[0] if wheels[2] != 0 else om1
+            om2 = wheels[1] if wheels[3] != 0 else om2
+        return om1, om2
 
     def _diagnostics(self, skid, lat, sol, trac) -> None:
         self.skidding = np.asarray(skid, dtype=bool).reshape(self.n)
@@ -651,6 +709,10 @@ class BatchPlant:
         of the body's motion)."""
         if self.traction == "friction_circle":
             return self.wheel_spin_rad_per_s.copy()
+        return self.wheel_rates_rolling()
+
+    def wheel_rates_rolling(self) -> np.ndarray:
+        """The rolling rates (N, 2) of the body's motion, rad/s (the wheels' spins with no slip)."""
         lw = (self.params.half_track_m * self.w_rad_per_s)[:, None] * _RIGHT_LEFT
         return (self.v_m_per_s[:, None] + lw) / self.radii_m
 

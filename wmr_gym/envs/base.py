@@ -30,6 +30,9 @@ Options (keyword arguments of ``gym.make`` and ``gym.make_vec``), validated; an 
                            torque) or ``"friction_circle"`` (each driven wheel's floor force
                            within mu N; beyond it the wheel spins or locks and the encoders
                            count its spin: see :mod:`wmr_gym.plant`)
+``motor_no_load_speed_rad_per_s``  DC motor torque-speed line (stall torque = the torque
+                           limit), motor rad/s; ``None`` (default): off, nothing but viscous
+                           friction limits speed (see :mod:`wmr_gym.params`)
 =========================  =====================================================================
 
 Randomness comes only from ``self.np_random`` (seeded by ``reset(seed=...)``): layouts, starts,

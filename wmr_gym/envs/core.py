@@ -45,6 +45,7 @@ COMMON_OPTIONS = frozenset(
         "control_dt",
         "params",
         "traction",
+        "motor_no_load_speed_rad_per_s",
     }
 )
 
@@ -100,6 +101,7 @@ class EnvConfig:
         control_dt: float = DEFAULT_CONTROL_DT,
         params: RobotParams | None = None,
         traction: str = "no_slip",
+        motor_no_load_speed_rad_per_s: float | None = None,
     ) -> EnvConfig:
         if params is not None and not isinstance(params, RobotParams):
             raise ValueError(f"option params must be a RobotParams, got {params!r}")
@@ -110,6 +112,16 @@ class EnvConfig:
             raise ValueError(f"option torque_limit_nm must be > 0, got {torque_limit_nm!r}")
         if not (isinstance(traction, str) and traction in TRACTION_MODES):
             raise ValueError(f"option traction must be one of {TRACTION_MODES}, got {traction!r}")
+        if motor_no_load_speed_rad_per_s is not None:
+            w0 = finite_option(
+                "motor_no_load_speed_rad_per_s", motor_no_load_speed_rad_per_s, 0, 1e6
+            )
+            if w0 <= 0:
+                raise ValueError(
+                    "option motor_no_load_speed_rad_per_s must be > 0 (None: off), got "
+                    f"{motor_no_load_speed_rad_per_s!r}"
+                )
+            base = base.replace(motor_no_load_speed_rad_per_s=w0)
         pdt = finite_option("physics_dt", physics_dt, 1e-5, 1.0)
         cdt = finite_option("control_dt", control_dt, 1e-5, 10.0)
         n = round(cdt / pdt)
