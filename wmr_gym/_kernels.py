@@ -221,9 +221,11 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numba
+import numpy as np
 
 from wmr_gym import _numba_xp as xp
 from wmr_gym.dynamics import ContactSolution, DynamicsWeights, _Null, _State
+from wmr_gym.scalar import ScalarMath
 
 params_type = namedtuple("params_type", {names!r})
 model_type = namedtuple("model_type", ("params", "weights", "radius_right_m", "radius_left_m"))
@@ -246,7 +248,9 @@ def row(P, i):
 @numba.njit(cache=True)
 def one(p_row, weights, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
     model = model_type(row(p_row, 0), weights, r1, r2)
-    vxn, vyn, wn, d1, d2, skid, lat, sol, trac = _substep(0, model, th, vx, vy, w, tau1, tau2, dt)
+    vxn, vyn, wn, d1, d2, skid, lat, sol, trac, _ = _substep(
+        0, model, th, vx, vy, w, tau1, tau2, dt
+    )
     out[0], out[1], out[2], out[3], out[4] = vxn, vyn, wn, d1, d2
     out[5], out[6] = 1.0 if skid else 0.0, lat
     out[7], out[8], out[9], out[10] = sol.n_right, sol.n_left, sol.n_front, sol.n_rear

@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import _kernels
 from ..params import THESIS_PARAMS, RobotParams
-from ..plant import BatchPlant, action_order, wheels_from_action
+from ..plant import TRACTION_MODES, BatchPlant, action_order, wheels_from_action
 from ..sensors import EncoderBatch, SonarBatch
 from ..tasks.base import Episode, ScalarMath, StepResult, Task, finite_option
 from ..world import WallBatch, World
@@ -45,6 +45,8 @@ COMMON_OPTIONS = frozenset(
         "physics_dt",
         "control_dt",
         "params",
+        "traction",
+        "motor_no_load_speed_rad_per_s",
     }
 )
 
@@ -83,6 +85,7 @@ class EnvConfig:
     physics_dt: float = DEFAULT_PHYSICS_DT
     control_dt: float = DEFAULT_CONTROL_DT
     n_substeps: int = 5
+    traction: str = "no_slip"
 
     @classmethod
     def from_options(
@@ -98,6 +101,8 @@ class EnvConfig:
         physics_dt: float = DEFAULT_PHYSICS_DT,
         control_dt: float = DEFAULT_CONTROL_DT,
         params: RobotParams | None = None,
+        traction: str = "no_slip",
+        motor_no_load_speed_rad_per_s: float | None = None,
     ) -> EnvConfig:
         if params is not None and not isinstance(params, RobotParams):
             raise ValueError(f"option params must be a RobotParams, got {params!r}")
@@ -106,6 +111,18 @@ class EnvConfig:
         lim = finite_option("torque_limit_nm", torque_limit_nm, 0.0, base.motor_torque_max_nm)
         if lim <= 0:
             raise ValueError(f"option torque_limit_nm must be > 0, got {torque_limit_nm!r}")
+        if not (isinstance(traction, str) and traction in TRACTION_MODES):
+            raise ValueError(f"option traction must be one of {TRACTION_MODES}, got {traction!r}")
+        if motor_no_load_speed_rad_per_s is not None:
+            w0 = finite_option(
+                "motor_no_load_speed_rad_per_s", motor_no_load_speed_rad_per_s, 0, 1e6
+            )
+            if w0 <= 0:
+                raise ValueError(
+                    "option motor_no_load_speed_rad_per_s must be > 0 (None: off), got "
+                    f"{motor_no_load_speed_rad_per_s!r}"
+                )
+            base = base.replace(motor_no_load_speed_rad_per_s=w0)
         pdt = finite_option("physics_dt", physics_dt, 1e-5, 1.0)
         cdt = finite_option("control_dt", control_dt, 1e-5, 10.0)
         n = round(cdt / pdt)
@@ -133,6 +150,7 @@ class EnvConfig:
             physics_dt=pdt,
             control_dt=cdt,
             n_substeps=int(n),
+            traction=traction,
         )
 
     @staticmethod
@@ -240,7 +258,7 @@ class Sim:
         self.scalar = scalar
         self.r: Any = 0 if scalar else slice(None)
         base = config.base_params
-        self.plant = BatchPlant(n, base, config.physics_dt)
+        self.plant = BatchPlant(n, base, config.physics_dt, traction=config.traction)
         self.walls = WallBatch(n)
         # ray casts and clearances: compiled loops over the wall arrays when numba is installed
         # (wmr_gym._kernels); else pymunk's queries for a few robots (C, one call per ray) and
