@@ -74,12 +74,13 @@ def main(argv: list[str] | None = None) -> dict:
         )
     if any(n < 1 for n in args.vector_n):
         ap.error(f"--vector-n must be positive, got {args.vector_n}")
-    # (label, env id, kwargs): the defaults, and each env with a coarser physics step (2
-    # sub-steps per control step instead of 5), the knob that trades accuracy for speed
+    # (label, env id, kwargs): the defaults, and each env with a coarser physics step (4
+    # sub-steps per control step instead of 5: the coarsest the contact check accepts at the
+    # 0.05 s control step), the knob that trades accuracy for speed
     configs = [("CartPole-v1", "CartPole-v1", {})]
     for env_id in wmr_gym.ENV_IDS:
         configs.append((env_id, env_id, {}))
-        configs.append((f"{env_id} (physics_dt=0.025)", env_id, {"physics_dt": 0.025}))
+        configs.append((f"{env_id} (physics_dt=0.0125)", env_id, {"physics_dt": 0.0125}))
     ids = [c[0] for c in configs]
     samples: dict[str, list[float]] = {i: [] for i in ids}
     vec_ids = ["CartPole-v1", *wmr_gym.ENV_IDS]

@@ -49,6 +49,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pymunk
 import pymunk.batch as pb
+from pymunk._chipmunk_cffi import lib as _cp
 
 from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_prepared
 from .params import RobotParams
@@ -63,6 +64,10 @@ __all__ = [
     "ParamsBatch",
     "wheels_from_action",
     "action_order",
+    "top_speed_m_per_s",
+    "contact_travel_limit_m",
+    "check_physics_dt",
+    "CONTACT_SLOP_M",
 ]
 
 ROBOT_COLLISION_TYPE = 1
@@ -75,6 +80,9 @@ _RIGHT_LEFT = np.array([1.0, -1.0])  # sign of l_a w in each wheel's rolling spe
 OUTLINE_SAMPLES = ((1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1))
 #: Distance between the regions of the plane that hold the N worlds (m); worlds must fit in it.
 REGION_SPACING_M = 200.0
+#: Overlap (m) a robot may keep with a wall after a physics step (Chipmunk's collision slop):
+#: deeper overlaps are undone at the end of the step (:meth:`BatchPlant._space_step`).
+CONTACT_SLOP_M = 0.005
 
 _STATE_FIELDS = (
     pb.BodyFields.POSITION
@@ -83,6 +91,54 @@ _STATE_FIELDS = (
     | pb.BodyFields.ANGULAR_VELOCITY
 )
 _FORCE_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+
+
+def top_speed_m_per_s(params: RobotParams, radius_m: float | None = None) -> float:
+    """The highest rim speed (m/s) a driven wheel of radius ``radius_m`` (default nominal)
+    reaches at the motor torque limit: where the drive's power ``beta tau_max / R |u|`` is
+    all spent in viscous drive-train friction ``(xi_v / 2) u^2`` (Coulomb and rolling friction
+    only lower it): ``2 beta tau_max / (R xi_v)``, 33.3 m/s for Table 1 (the robot measures
+    33.15 m/s driving straight and 41.4 rad/s = 33.15 m/s / l_a spinning). ``inf`` without
+    viscous friction (nothing then limits the speed)."""
+    r = params.wheel_radius_m if radius_m is None else radius_m
+    tau = max(abs(params.motor_torque_max_nm), abs(params.motor_torque_min_nm))
+    xi = params.viscous_friction_kg_per_s
+    return math.inf if xi <= 0 else 2.0 * params.gear_ratio * tau / (r * xi)
+
+
+def contact_travel_limit_m(params: RobotParams, wall_thickness_m: float) -> float:
+    """The farthest (m) the robot may move in one physics step for the contacts to be resolved:
+    half of (its smallest half-extent plus half the wall's thickness). A robot that hit a wall
+    is moved back out along the contact normal (:meth:`BatchPlant._space_step`); that is the
+    right way out only while the wall's centre line is still ahead of the robot's centre, i.e.
+    while the step moved it less than ``min(l_a, l_b) + thickness / 2`` into the wall (0.9 m
+    for Table 1); the factor 1/2 covers speeds above :func:`top_speed_m_per_s` (a spinning
+    robot's corner, 1.41 times faster, hitting a wall gives its centre up to that speed)."""
+    return 0.5 * (min(params.half_track_m, params.half_length_m) + 0.5 * wall_thickness_m)
+
+
+def check_physics_dt(
+    dt: float, top_speed: float, params: RobotParams, wall_thickness_m: float, option: str
+) -> None:
+    """``ValueError`` (naming ``option``) unless a robot at ``top_speed`` (m/s) moves at most
+    :func:`contact_travel_limit_m` in one physics step of ``dt`` seconds."""
+    limit = contact_travel_limit_m(params, wall_thickness_m)
+    if not math.isfinite(top_speed):
+        raise ValueError(
+            f"{option}: a robot without viscous drive-train friction (params."
+            "viscous_friction_kg_per_s = 0) has no top speed, so no physics step keeps its wall "
+            "contacts resolvable; give it viscous friction (or keep domain_randomization's "
+            "friction below 1)"
+        )
+    if top_speed * dt > limit:
+        raise ValueError(
+            f"{option}: physics_dt = {dt!r} s is too long for the contact solver: at its top "
+            f"speed of {top_speed:.3g} m/s the robot moves {top_speed * dt:.3g} m per physics "
+            f"step, more than {limit:.3g} m (half of its smallest half-extent plus half the "
+            f"{wall_thickness_m:g} m wall thickness): a wall it drives into could get past its "
+            "centre within one step and push it out on the far side, through the wall; use "
+            f"physics_dt <= {limit / top_speed:.3g} s, or a lower torque limit"
+        )
 
 
 def wheels_from_action(action_lr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -201,9 +257,14 @@ class BatchPlant:
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.iterations = 20
-        space.collision_slop = 0.005  # m of allowed overlap
-        space.collision_bias = 1e-5  # overlap left after 1 s: resolve penetration quickly
+        space.collision_slop = CONTACT_SLOP_M
+        # Chipmunk corrects no overlap itself (its correction is a hidden per-body bias velocity
+        # that no pickle keeps): the plant moves a robot out of a wall after each step instead
+        # (:meth:`_space_step`)
+        space.collision_bias = 1.0
         self.space = space
+        #: this step's overlaps, (robot, normal x, normal y, depth m), from the post-solve callback
+        self._overlaps: list[tuple[int, float, float, float]] = []
         self.bodies: list[pymunk.Body] = []
         self._id_to_index: dict[int, int] = {}
         for i in range(self.n):
@@ -319,6 +380,16 @@ class BatchPlant:
                     f"BatchPlant: world {world.name!r} spans {world.bounds()!r} m; worlds must "
                     f"lie within +/-{half - 10.0:g} m of their origin"
                 )
+            r_min = min(
+                params.wheel_radius_m if r is None else r for r in (radius_right_m, radius_left_m)
+            )
+            check_physics_dt(
+                self.dt,
+                top_speed_m_per_s(params, r_min),
+                params,
+                world.wall_thickness_m,
+                f"BatchPlant.place (world {world.name!r})",
+            )
             radius = 0.5 * world.wall_thickness_m
             for a, b in world.walls:
                 seg = pymunk.Segment(
@@ -446,7 +517,7 @@ class BatchPlant:
             rec[order, tc] = self.inertia * (wn - w) / dt
             self._set_buf.set_float_buf(rec.reshape(-1))
             pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
-            space.step(dt)
+            self._space_step(dt)
             self._read_state()
         self._diagnostics(skid_any, lat, sol, trac)
         self.castor_lifted = lift_any
@@ -468,7 +539,7 @@ class BatchPlant:
         self.applied_torque_nm[0] = (c1, c2)
         self.in_contact[0] = False
         self.contact_impulse_ns[0] = 0.0
-        dt, space, body = self.dt, self.space, self.bodies[0]
+        dt, body = self.dt, self.bodies[0]
         model = self.models[0]
         a1, a2 = float(self.wheel_angle_rad[0, 0]), float(self.wheel_angle_rad[0, 1])
         m, iz = body.mass, body.moment
@@ -486,7 +557,7 @@ class BatchPlant:
             lift_any = lift_any or sol.n_front < 0.0 or sol.n_rear < 0.0
             body.force = (m * (vxn - vx) / dt, m * (vyn - vy) / dt)
             body.torque = iz * (wn - w) / dt
-            space.step(dt)
+            self._space_step(dt)
         self.wheel_angle_rad[0] = (a1, a2)
         x, y = body.position
         th = body.angle
@@ -524,10 +595,55 @@ class BatchPlant:
             arbiter.process_collision = False
 
     def _on_contact(self, arbiter, space, data) -> None:
-        """Chipmunk's post-solve callback: called only for robot-wall pairs in contact."""
+        """Chipmunk's post-solve callback: called only for robot-wall pairs in contact.
+
+        Records the contact and its overlap, then forgets the contact's accumulated impulses:
+        Chipmunk would start the next step's solve from them (warm starting), state that a pickle
+        or copy of the Space does not carry exactly (pymunk gives the copy's shapes new ids, so the
+        cached impulses no longer match). Every step then solves its contacts from zero, as a
+        first contact, and depends only on the bodies' positions and velocities."""
         i = self._id_to_index[arbiter.shapes[0].body.id]
         self.in_contact[i] = True
         self.contact_impulse_ns[i] += abs(arbiter.total_impulse)
+        # the cffi arbiter: pymunk has no public setter for the cached impulses (and its
+        # contact_point_set is slow); Chipmunk's own accessors, in the handler's shape order
+        arb = arbiter._arbiter
+        count = arb.count
+        depth = -min(_cp.cpArbiterGetDepth(arb, k) for k in range(count))
+        if depth > CONTACT_SLOP_M:
+            n = _cp.cpArbiterGetNormal(arb)  # from the robot into the wall
+            self._overlaps.append((i, n.x, n.y, depth))
+        for k in range(count):
+            con = arb.contacts[k]
+            con.jnAcc = 0.0
+            con.jtAcc = 0.0
+
+    def _space_step(self, dt: float) -> None:
+        """Chipmunk's step, then every robot that overlaps a wall by more than
+        :data:`CONTACT_SLOP_M` moved straight out along the contact normals until it overlaps by
+        that much (Chipmunk has already stopped its motion into the wall; the body now stands
+        where it hit). So a robot never ends a step deeper in a wall than the slop, whatever its
+        speed; :func:`max_physics_dt` bounds the step so that the wall a robot hit is still behind
+        its centre when this happens (else it would be pushed out on the far side)."""
+        self.space.step(dt)
+        if not self._overlaps:
+            return
+        by_robot: dict[int, list[tuple[float, float, float]]] = {}
+        for i, nx, ny, depth in self._overlaps:
+            by_robot.setdefault(i, []).append((nx, ny, depth))
+        self._overlaps.clear()
+        for i, cons in by_robot.items():
+            cons.sort()  # the same result whatever order Chipmunk reported the contacts in
+            tx = ty = 0.0
+            for _ in range(4):  # Gauss-Seidel over the contacts (walls meet at corners)
+                for nx, ny, depth in cons:
+                    excess = depth + nx * tx + ny * ty - CONTACT_SLOP_M
+                    if excess > 0.0:
+                        tx -= excess * nx
+                        ty -= excess * ny
+            body = self.bodies[i]
+            x, y = body.position
+            body.position = (x + tx, y + ty)
 
     def _read_state(self) -> None:
         """Pose, world velocity and yaw rate of every robot, and the body-frame speed v."""

@@ -16,9 +16,23 @@ from typing import Any
 import numpy as np
 
 from ..params import THESIS_PARAMS, RobotParams
-from ..plant import BatchPlant, action_order, wheels_from_action
+from ..plant import (
+    BatchPlant,
+    action_order,
+    check_physics_dt,
+    top_speed_m_per_s,
+    wheels_from_action,
+)
 from ..sensors import EncoderBatch, SonarBatch
-from ..tasks.base import Episode, ScalarMath, StepResult, Task, finite_option
+from ..tasks.base import (
+    Episode,
+    ScalarMath,
+    StepResult,
+    Task,
+    finite_option,
+    integer_option,
+    pose_clear_of_walls,
+)
 from ..world import WallBatch, World
 
 __all__ = ["EnvConfig", "Sim", "DEFAULT_RANDOMIZATION", "COMMON_OPTIONS"]
@@ -27,6 +41,10 @@ DEFAULT_RANDOMIZATION = {"mass": 0.1, "inertia": 0.1, "friction": 0.2, "wheel_ra
 #: Default rates (s): one source of truth for the envs' defaults and their metadata.
 DEFAULT_PHYSICS_DT = 0.01
 DEFAULT_CONTROL_DT = 0.05
+
+#: The walls' thickness in the tasks' worlds (m), for the physics-step check at ``gym.make``
+#: (:meth:`~wmr_gym.plant.BatchPlant.place` checks each episode's own world again).
+TASK_WALL_THICKNESS_M = World.__dataclass_fields__["wall_thickness_m"].default
 
 #: Up to this many robots, geometry queries go through pymunk; beyond, through NumPy (whose
 #: queries see each robot's own walls only; pymunk's would see every world in the Space).
@@ -46,13 +64,6 @@ COMMON_OPTIONS = frozenset(
         "params",
     }
 )
-
-
-def _integer_option(name: str, value: Any, low: int, high: int) -> int:
-    v = finite_option(name, value, low, high)
-    if v != int(v):
-        raise ValueError(f"option {name} must be an integer, got {value!r}")
-    return int(v)
 
 
 def real_array(value: Any, shape: tuple[int, ...], name: str, what: str) -> np.ndarray:
@@ -113,22 +124,31 @@ class EnvConfig:
                 f"control_dt ({control_dt!r} s) must be a whole multiple of physics_dt "
                 f"({physics_dt!r} s)"
             )
+        mismatch = finite_option("wheel_radius_mismatch", wheel_radius_mismatch, -0.2, 0.2)
+        randomization = cls._check_randomization(domain_randomization)
+        robot = base.replace(load_mass_kg=load, motor_torque_max_nm=lim, motor_torque_min_nm=-lim)
+        # the fastest robot an episode can draw: smallest wheel, least viscous friction
+        r_min = robot.wheel_radius_m * (1 - 0.5 * abs(mismatch))
+        r_min *= 1 - randomization.get("wheel_radius", 0.0)
+        slowest = robot.replace(
+            viscous_friction_kg_per_s=robot.viscous_friction_kg_per_s
+            * (1 - randomization.get("friction", 0.0))
+        )
+        check_physics_dt(
+            pdt, top_speed_m_per_s(slowest, r_min), robot, TASK_WALL_THICKNESS_M, "physics_dt"
+        )
         return cls(
-            base_params=base.replace(
-                load_mass_kg=load, motor_torque_max_nm=lim, motor_torque_min_nm=-lim
-            ),
+            base_params=robot,
             torque_limit_nm=lim,
-            wheel_radius_mismatch=finite_option(
-                "wheel_radius_mismatch", wheel_radius_mismatch, -0.2, 0.2
-            ),
+            wheel_radius_mismatch=mismatch,
             sensor_noise=finite_option("sensor_noise", sensor_noise, 0.0, 10.0),
-            encoder_counts_per_rev=_integer_option(
+            encoder_counts_per_rev=integer_option(
                 "encoder_counts_per_rev", encoder_counts_per_rev, 1, 10**7
             ),
-            command_latency_steps=_integer_option(
+            command_latency_steps=integer_option(
                 "command_latency_steps", command_latency_steps, 0, 100
             ),
-            randomization=cls._check_randomization(domain_randomization),
+            randomization=randomization,
             physics_dt=pdt,
             control_dt=cdt,
             n_substeps=int(n),
@@ -287,6 +307,12 @@ class Sim:
         the robots of this reset are placed."""
         opts = self.task.check_reset_options(options)
         ep = self.task.draw_episode(i, rng, opts)
+        # a pose asked for must leave the body in the world's free space
+        base = self.config.base_params
+        if "start_pose" in opts:
+            pose_clear_of_walls("start_pose", ep.start, ep.world, base)
+        if "goal_pose" in opts and "goal" in ep.data:
+            pose_clear_of_walls("goal_pose", tuple(ep.data["goal"]), ep.world, base)
         params, drawn = self.config.draw_params(rng, ep.load_kg)
         self.plant.place(
             i, params, ep.world, ep.start, 0.0, drawn["radius_right_m"], drawn["radius_left_m"]

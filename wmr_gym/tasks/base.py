@@ -10,6 +10,7 @@ its own per-robot state in arrays of length N. Adding a task is one module with 
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -36,21 +37,120 @@ __all__ = [
     "GoalTask",
     "ScalarMath",
     "finite_option",
+    "integer_option",
+    "pose_clear_of_walls",
 ]
 
 
 def finite_option(name: str, value: Any, low: float | None = None, high: float | None = None):
-    """``value`` as a float, or a ``ValueError`` naming option ``name`` and the allowed range."""
-    if isinstance(value, bool):
-        raise ValueError(f"option {name} must be a number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"option {name} must be a number, got {value!r}") from None
+    """``value`` as a float, or a ``ValueError`` naming option ``name`` and the allowed range.
+
+    A number is a real number: a Python or NumPy int or float. Not a bool (``True`` is not
+    1 N m), a string (``"20"`` is not 20 kg), a complex number or an array."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(
+            f"option {name} must be a real number (int or float), got {value!r} "
+            f"({type(value).__name__})"
+        )
+    v = float(value)
     if not math.isfinite(v) or (low is not None and v < low) or (high is not None and v > high):
         rng = f" in [{low}, {high}]" if low is not None or high is not None else ""
         raise ValueError(f"option {name} must be finite{rng}, got {value!r}")
     return v
+
+
+def integer_option(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` as an int in [low, high] (a whole-number float is accepted), or a
+    ``ValueError`` naming option ``name``."""
+    v = finite_option(name, value)
+    if v != int(v) or not low <= v <= high:
+        raise ValueError(f"option {name} must be an integer in [{low}, {high}], got {value!r}")
+    return int(v)
+
+
+def _seg_box_distance(ax: float, ay: float, bx: float, by: float, hx: float, hy: float) -> float:
+    """Distance (m) from the segment a-b to the box [-hx, hx] x [-hy, hy] (0 if they meet)."""
+    # clip the segment to the box (Liang-Barsky): any part inside means they meet
+    t0, t1, dx, dy = 0.0, 1.0, bx - ax, by - ay
+    meets = True
+    for p, q in ((-dx, ax + hx), (dx, hx - ax), (-dy, ay + hy), (dy, hy - ay)):
+        if p == 0.0:
+            if q < 0.0:
+                meets = False
+                break
+        else:
+            t = q / p
+            if p < 0.0:
+                t0 = max(t0, t)
+            else:
+                t1 = min(t1, t)
+            if t0 > t1:
+                meets = False
+                break
+    if meets:
+        return 0.0
+
+    def point_box(px: float, py: float) -> float:
+        return math.hypot(max(abs(px) - hx, 0.0), max(abs(py) - hy, 0.0))
+
+    def point_seg(px: float, py: float) -> float:
+        ll = dx * dx + dy * dy
+        t = 0.0 if ll == 0.0 else min(max(((px - ax) * dx + (py - ay) * dy) / ll, 0.0), 1.0)
+        return math.hypot(px - ax - t * dx, py - ay - t * dy)
+
+    corners = ((hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy))
+    return min(point_box(ax, ay), point_box(bx, by), *(point_seg(cx, cy) for cx, cy in corners))
+
+
+def _inside_polygon(x: float, y: float, vertices: tuple[tuple[float, float], ...]) -> bool:
+    inside = False
+    n = len(vertices)
+    for k in range(n):
+        (x1, y1), (x2, y2) = vertices[k], vertices[(k + 1) % n]
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            inside = not inside
+    return inside
+
+
+#: How far outside its walls' extent a pose may lie (an open world: the thesis's single wall).
+NEAR_WALLS_M = 10.0
+
+
+def pose_clear_of_walls(
+    name: str, pose: tuple[float, float, float], world: World, params: RobotParams
+) -> None:
+    """``ValueError`` naming reset option ``name`` unless the robot's body at ``pose`` lies in
+    the world's free space: inside its room (a closed ``follow_path``, or the walls' polygon),
+    on the free side of a single wall, and touching no wall."""
+    x, y, th = pose
+    x0, y0, x1, y1 = world.bounds()
+    if not (
+        x0 - NEAR_WALLS_M <= x <= x1 + NEAR_WALLS_M and y0 - NEAR_WALLS_M <= y <= y1 + NEAR_WALLS_M
+    ):
+        raise ValueError(
+            f"reset option {name} {pose!r} lies more than {NEAR_WALLS_M:g} m outside the walls' "
+            f"extent {world.bounds()!r}"
+        )
+    closed = world.follow_path if world.follow_closed else ()
+    if not closed and len(world.walls) >= 3:
+        closed = tuple(seg[0] for seg in world.walls)
+    if closed and not _inside_polygon(x, y, closed):
+        raise ValueError(f"reset option {name} {pose!r} lies outside the room {world.bounds()!r}")
+    if not closed and world.follow_path:  # one open wall, kept on the robot's left
+        (ax, ay), (bx, by) = world.follow_path[0], world.follow_path[-1]
+        if (by - ay) * (x - ax) - (bx - ax) * (y - ay) <= 0.0:
+            raise ValueError(f"reset option {name} {pose!r} lies behind the wall")
+    c, s = math.cos(th), math.sin(th)
+    r = 0.5 * world.wall_thickness_m
+    for (ax, ay), (bx, by) in world.walls:  # each wall in the body frame
+        pa = (c * (ax - x) + s * (ay - y), -s * (ax - x) + c * (ay - y))
+        pb = (c * (bx - x) + s * (by - y), -s * (bx - x) + c * (by - y))
+        gap = _seg_box_distance(*pa, *pb, params.half_length_m, params.half_track_m) - r
+        if gap <= 0.0:
+            raise ValueError(
+                f"reset option {name} {pose!r} puts the robot's body into the wall "
+                f"{((ax, ay), (bx, by))!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -177,7 +277,7 @@ class Task(ABC):
                 f"unknown reset option(s) {sorted(unknown)}; known: {sorted(self.reset_option_names)}"
             )
         case = options.get("case")
-        if case is not None and case not in self.cases:
+        if case is not None and (not isinstance(case, str) or case not in self.cases):
             raise ValueError(f"reset option case must be one of {sorted(self.cases)}, got {case!r}")
         return options
 
@@ -227,7 +327,9 @@ class Task(ABC):
 
     @staticmethod
     def pose_option(name: str, value: Any, bound: float | None = None) -> tuple[float, ...]:
-        if not hasattr(value, "__len__") or len(value) != 3:
+        if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__"):
+            raise ValueError(f"reset option {name} must be (x, y, theta), got {value!r}")
+        if np.ndim(value) != 1 or len(value) != 3:
             raise ValueError(f"reset option {name} must be (x, y, theta), got {value!r}")
         lo, hi = (None, None) if bound is None else (-bound, bound)
         return tuple(finite_option(name, v, lo, hi) for v in value[:2]) + (

@@ -18,7 +18,16 @@ from ..world import (
     random_wall_follow_world,
     thesis_wall,
 )
-from .base import Episode, ObsField, ObsLayout, Overlay, StepResult, Task, finite_option
+from .base import (
+    Episode,
+    ObsField,
+    ObsLayout,
+    Overlay,
+    StepResult,
+    Task,
+    finite_option,
+    integer_option,
+)
 from .point_to_pose import wrap_angle
 
 if TYPE_CHECKING:
@@ -40,6 +49,44 @@ SONAR_OPTION_FIELDS = frozenset(f.name for f in dataclasses.fields(SonarSpec)) -
     "direction_rad",
     "name",
 }
+
+
+#: The most rays a sonar's cone may cast (each is a ray cast per reading).
+MAX_SONAR_RAYS = 64
+
+
+def check_sonar_option(values: dict[str, Any]) -> dict[str, Any]:
+    """The ``sonar`` option's values, each checked (a ``ValueError`` names ``sonar[key]``):
+    ``n_rays`` an integer in [1, 64]; angles, ranges, noise and period finite numbers in their
+    ranges; ``max_range_m`` at most 8 m, the observation's bound for the ranges."""
+    obs_max = float(WallFollowTask.layout.high[WallFollowTask.layout["sonar_left_front"]])
+    limits: dict[str, tuple[float, float]] = {
+        "cone_half_angle_rad": (0.0, math.pi / 2 - 1e-6),
+        "min_range_m": (0.0, obs_max),
+        "max_range_m": (0.0, obs_max),
+        "max_incidence_rad": (1e-6, math.pi / 2),
+        "noise_std_m": (0.0, 10.0),
+        "dropout_prob": (0.0, 1.0),
+        "random_reading_prob": (0.0, 1.0),
+        "update_period_s": (0.0, 10.0),
+    }
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        name = f"sonar[{key!r}]"
+        if key == "n_rays":
+            out[key] = integer_option(name, value, 1, MAX_SONAR_RAYS)
+        else:
+            out[key] = finite_option(name, value, *limits[key])
+    defaults = SonarSpec(0.0, 0.0, 0.0)
+    lo = out.get("min_range_m", defaults.min_range_m)
+    hi = out.get("max_range_m", defaults.max_range_m)
+    if not lo < hi:
+        raise ValueError(
+            f"option sonar needs min_range_m < max_range_m, got min_range_m={lo!r}, "
+            f"max_range_m={hi!r}"
+        )
+    SonarSpec(0.0, 0.0, 0.0, **out)  # and the spec's own checks
+    return out
 
 
 class WallFollowTask(Task):
@@ -104,7 +151,7 @@ class WallFollowTask(Task):
                 f"option sonar has unknown key(s) {sorted(unknown)}; "
                 f"known: {sorted(SONAR_OPTION_FIELDS)}"
             )
-        SonarSpec(0.0, 0.0, 0.0, **self.sonar_overrides)  # validates the values
+        self.sonar_overrides = check_sonar_option(self.sonar_overrides)
         self.default_reference_m = finite_option(
             "reference_distance_m", reference_distance_m, 0.9, 5.0
         )
