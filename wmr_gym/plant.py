@@ -66,6 +66,7 @@ __all__ = [
     "action_order",
     "top_speed_m_per_s",
     "contact_travel_limit_m",
+    "reachable_rates",
     "check_physics_dt",
     "CONTACT_SLOP_M",
 ]
@@ -106,6 +107,33 @@ def top_speed_m_per_s(params: RobotParams, radius_m: float | None = None) -> flo
     return math.inf if xi <= 0 else 2.0 * params.gear_ratio * tau / (r * xi)
 
 
+def reachable_rates(params: RobotParams, top_speed: float) -> tuple[float, float]:
+    """Bounds (|v| m/s, |w| rad/s) that the robot's speed and yaw rate never exceed when
+    started at rest, with wheel rim speeds of at most ``top_speed`` at full torque.
+
+    Energy: the kinetic energy ``E = a v^2 + b (l_a w)^2`` (``a = (M + m_w) / 2``,
+    ``b = (I_z + m_w l_a^2) / (2 l_a^2)``, the wheels' spin included) can grow only where the
+    motors' power ``sum beta tau_max / R |u_i|`` exceeds the viscous loss ``sum xi_v / 2 u_i^2``
+    (``u_i = v +/- l_a w``, the rim speeds), a disc per quadrant of (u_1, u_2) through the
+    origin and (V, V); Coulomb and rolling friction, the lateral no-slip impulse and the
+    inelastic wall contacts only take energy away. So ``E <= E*``, its largest value on those
+    discs, and ``|v| <= sqrt(E* / a)``, ``|w| <= sqrt(E* / b) / l_a``: for Table 1 33.3 m/s and
+    50.7 rad/s (a crash can turn the whole energy of straight driving into yaw)."""
+    if not math.isfinite(top_speed):
+        return math.inf, math.inf
+    la, mw = params.half_track_m, params.wheel_mass_kg
+    a = 0.5 * (params.total_mass_kg + mw)
+    b = 0.5 * (params.yaw_inertia_kg_m2 + mw * la * la) / (la * la)
+    # on the disc of quadrant (+, +): s = V (1 + x) / 2, t = V sqrt(1 - x^2) / 2, x in [-1, 1]
+    # (s = (u1 + u2) / 2, t = (u1 - u2) / 2); quadrant (+, -) swaps s and t
+    best = 0.0
+    for p, q in ((a, b), (b, a)):  # E / (V^2 / 4) = p (1 + x)^2 + q (1 - x^2)
+        xs = [-1.0, 1.0] + ([p / (q - p)] if q > p and -1.0 <= p / (q - p) <= 1.0 else [])
+        best = max(best, *(p * (1 + x) ** 2 + q * (1 - x * x) for x in xs))
+    e_star = best * top_speed**2 / 4.0
+    return math.sqrt(e_star / a), math.sqrt(e_star / b) / la
+
+
 def contact_travel_limit_m(params: RobotParams, wall_thickness_m: float) -> float:
     """The farthest (m) the robot may move in one physics step for the contacts to be resolved:
     half of (its smallest half-extent plus half the wall's thickness). A robot that hit a wall
@@ -120,7 +148,8 @@ def contact_travel_limit_m(params: RobotParams, wall_thickness_m: float) -> floa
 def check_physics_dt(
     dt: float, top_speed: float, params: RobotParams, wall_thickness_m: float, option: str
 ) -> None:
-    """``ValueError`` (naming ``option``) unless a robot at ``top_speed`` (m/s) moves at most
+    """``ValueError`` (naming ``option``) unless a robot whose centre's top speed is
+    ``top_speed`` (m/s; the mean of its wheels' :func:`top_speed_m_per_s`) moves at most
     :func:`contact_travel_limit_m` in one physics step of ``dt`` seconds."""
     limit = contact_travel_limit_m(params, wall_thickness_m)
     if not math.isfinite(top_speed):
@@ -380,12 +409,12 @@ class BatchPlant:
                     f"BatchPlant: world {world.name!r} spans {world.bounds()!r} m; worlds must "
                     f"lie within +/-{half - 10.0:g} m of their origin"
                 )
-            r_min = min(
+            radii = [
                 params.wheel_radius_m if r is None else r for r in (radius_right_m, radius_left_m)
-            )
+            ]
             check_physics_dt(
                 self.dt,
-                top_speed_m_per_s(params, r_min),
+                0.5 * sum(top_speed_m_per_s(params, r) for r in radii),  # the centre's
                 params,
                 world.wall_thickness_m,
                 f"BatchPlant.place (world {world.name!r})",

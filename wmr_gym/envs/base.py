@@ -4,6 +4,11 @@ Rates. The plant integrates every ``physics_dt`` seconds (default 0.01 s); the a
 ``control_dt`` seconds (default 0.05 s, 20 Hz), holding its torques in between (zero-order hold).
 ``control_dt`` must be a whole multiple of ``physics_dt`` (else ``ValueError``). Both are in
 ``env.metadata`` (``physics_dt``, ``control_dt``; ``render_fps = 1 / control_dt``).
+``physics_dt`` is bounded by what the wall contacts resolve: at the robot's top speed (33.3 m/s
+at full torque for Table 1, more with lighter friction or smaller wheels from the options) it
+may move at most 0.45 m per physics step (:func:`wmr_gym.plant.check_physics_dt`: 0.0135 s at
+the defaults); a longer step is a ``ValueError`` that gives the reason and the longest step
+allowed. A robot never ends a physics step deeper than 5 mm in a wall.
 
 Actions. ``Box(-1, 1, (2,), float32)``: **left wheel, then right wheel**, scaled to motor torque
 ``a * torque_limit_nm`` (N m). Actions outside [-1, 1] are clipped (the Gymnasium convention for
@@ -13,7 +18,10 @@ as (1, 2), bools, complex numbers, strings, masked arrays, NaN or infinities rai
 ``ValueError``.
 
 Options (keyword arguments of ``gym.make`` and ``gym.make_vec``), validated; an unknown one is a
-``TypeError`` from Python itself, a bad value a ``ValueError`` naming it:
+``TypeError`` from Python itself, a bad value a ``ValueError`` naming it. Numbers are real
+numbers (Python or NumPy ints and floats): bools, strings and complex numbers are refused.
+Options that would let the robot's speed or yaw rate exceed the observation's bounds
+(+/-100 m/s, +/-100 rad/s) are refused too, so no reading is ever clipped:
 
 =========================  =====================================================================
 ``load_mass_kg``           load on the body, kg (thesis: 0 or 20)

@@ -20,6 +20,7 @@ from ..plant import (
     BatchPlant,
     action_order,
     check_physics_dt,
+    reachable_rates,
     top_speed_m_per_s,
     wheels_from_action,
 )
@@ -44,7 +45,7 @@ DEFAULT_CONTROL_DT = 0.05
 
 #: The walls' thickness in the tasks' worlds (m), for the physics-step check at ``gym.make``
 #: (:meth:`~wmr_gym.plant.BatchPlant.place` checks each episode's own world again).
-TASK_WALL_THICKNESS_M = World.__dataclass_fields__["wall_thickness_m"].default
+TASK_WALL_THICKNESS_M: float = World(walls=()).wall_thickness_m
 
 #: Up to this many robots, geometry queries go through pymunk; beyond, through NumPy (whose
 #: queries see each robot's own walls only; pymunk's would see every world in the Space).
@@ -93,6 +94,10 @@ class EnvConfig:
     physics_dt: float = DEFAULT_PHYSICS_DT
     control_dt: float = DEFAULT_CONTROL_DT
     n_substeps: int = 5
+    #: the fastest wheel rim speed (m/s) any episode's robot reaches at full torque
+    top_speed_m_per_s: float = math.inf
+    #: the smallest and largest true wheel radius (m) an episode can draw
+    wheel_radius_range_m: tuple[float, float] = (0.0, math.inf)
 
     @classmethod
     def from_options(
@@ -128,15 +133,19 @@ class EnvConfig:
         randomization = cls._check_randomization(domain_randomization)
         robot = base.replace(load_mass_kg=load, motor_torque_max_nm=lim, motor_torque_min_nm=-lim)
         # the fastest robot an episode can draw: smallest wheel, least viscous friction
-        r_min = robot.wheel_radius_m * (1 - 0.5 * abs(mismatch))
-        r_min *= 1 - randomization.get("wheel_radius", 0.0)
+        k_r = randomization.get("wheel_radius", 0.0)
+        r_min = robot.wheel_radius_m * (1 - 0.5 * abs(mismatch)) * (1 - k_r)
+        r_max = robot.wheel_radius_m * (1 + 0.5 * abs(mismatch)) * (1 + k_r)
         slowest = robot.replace(
             viscous_friction_kg_per_s=robot.viscous_friction_kg_per_s
             * (1 - randomization.get("friction", 0.0))
         )
-        check_physics_dt(
-            pdt, top_speed_m_per_s(slowest, r_min), robot, TASK_WALL_THICKNESS_M, "physics_dt"
-        )
+        # the centre's top speed: the mean of the two wheels' top rim speeds (the smaller
+        # wheel alone turns faster, but carries only half the body)
+        r_lo, r_hi = (robot.wheel_radius_m * (1 + sign * 0.5 * abs(mismatch)) for sign in (-1, 1))
+        centre = 0.5 * sum(top_speed_m_per_s(slowest, r * (1 - k_r)) for r in (r_lo, r_hi))
+        check_physics_dt(pdt, centre, robot, TASK_WALL_THICKNESS_M, "physics_dt")
+        top = top_speed_m_per_s(slowest, r_min)
         return cls(
             base_params=robot,
             torque_limit_nm=lim,
@@ -152,6 +161,8 @@ class EnvConfig:
             physics_dt=pdt,
             control_dt=cdt,
             n_substeps=int(n),
+            top_speed_m_per_s=top,
+            wheel_radius_range_m=(r_min, r_max),
         )
 
     @staticmethod
@@ -173,6 +184,23 @@ class EnvConfig:
                 )
             out[key] = finite_option(f"domain_randomization[{key!r}]", val, 0.0, 0.9)
         return out
+
+    def reachable_rates(self, loads: tuple[float, ...] = ()) -> tuple[float, float]:
+        """Bounds (|v| m/s, |w| rad/s) on the speed and yaw rate of any robot an episode can
+        draw (:func:`~wmr_gym.plant.reachable_rates` at the extremes of the mass and inertia
+        randomisation, with the env's load or any of ``loads``)."""
+        rnd, p = self.randomization, self.base_params
+        km, ki = rnd.get("mass", 0.0), rnd.get("inertia", 0.0)
+        v_max = w_max = 0.0
+        for load in (p.load_mass_kg, *loads):
+            for m in (1 - km, 1 + km):
+                for i in (1 - ki, 1 + ki):
+                    q = p.replace(
+                        load_mass_kg=load, body_mass_kg=p.body_mass_kg * m, yaw_inertia_scale=i
+                    )
+                    v, w = reachable_rates(q, self.top_speed_m_per_s)
+                    v_max, w_max = max(v_max, v), max(w_max, w)
+        return v_max, w_max
 
     def draw_params(
         self, rng: np.random.Generator, load_override: float | None
@@ -208,6 +236,47 @@ class EnvConfig:
             rl *= float(1 + rng.uniform(-k, k))
         drawn["radius_right_m"], drawn["radius_left_m"] = rr, rl
         return p, drawn
+
+
+#: The observation fields that carry the encoders' speed and yaw rate, whose declared bounds
+#: must hold for every robot the options allow (:func:`check_rate_bounds`).
+RATE_FIELDS = ("speed", "yaw_rate")
+
+
+def check_rate_bounds(task: Task, config: EnvConfig) -> None:
+    """``ValueError`` unless the task's ``speed`` and ``yaw_rate`` observation bounds (if it has
+    them) hold for every state the configured robot can reach (:meth:`EnvConfig.reachable_rates`,
+    with the loads of the task's named cases), so that no reading is clipped."""
+    layout = task.layout
+    present = [name for name in RATE_FIELDS if name in layout.names]
+    if not present:
+        return
+    loads = tuple(float(c["load_kg"]) for c in task.cases.values() if c.get("load_kg") is not None)
+    v_b, w_b = config.reachable_rates(loads)
+    p = config.base_params
+    la = p.half_track_m
+    # the encoders read a control step's mean wheel rates with the nominal radius R: a true
+    # radius R_i scales wheel i's reading by k_i = R / R_i, and one tick of quantisation adds
+    # at most R 2 pi / counts / control_dt per wheel
+    r_min, r_max = config.wheel_radius_range_m
+    k_hi, k_lo = p.wheel_radius_m / r_min, p.wheel_radius_m / r_max
+    half_spread = 0.5 * (k_hi - k_lo)
+    tick = 2 * math.pi / config.encoder_counts_per_rev * p.wheel_radius_m / config.control_dt
+    reach = {
+        "speed": k_hi * v_b + half_spread * la * w_b + tick,
+        "yaw_rate": k_hi * w_b + half_spread * v_b / la + tick / la,
+    }
+    for name in present:
+        k = layout[name]
+        bound = min(-float(layout.low[k]), float(layout.high[k]))
+        if reach[name] > bound:
+            raise ValueError(
+                f"options params / torque_limit_nm / domain_randomization / "
+                f"encoder_counts_per_rev: the robot they allow can reach a {name} reading of "
+                f"{reach[name]:.3g} (energy bound at full torque, see "
+                f"wmr_gym.plant.reachable_rates), beyond the observation's bound of {bound:g}; "
+                "a faster robot would have its readings clipped"
+            )
 
 
 class RendererOwner:
@@ -253,6 +322,7 @@ class Sim:
         self.task = task
         self.config = config
         n = self.n = task.n
+        check_rate_bounds(task, config)
         if scalar and n != 1:
             raise ValueError(f"Sim: scalar mode is for one robot, got {n}")
         #: one robot on plain numbers (the single env) or N on arrays: see tasks.base.ScalarMath

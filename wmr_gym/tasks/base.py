@@ -38,6 +38,7 @@ __all__ = [
     "ScalarMath",
     "finite_option",
     "integer_option",
+    "RATE_BOUND",
     "pose_clear_of_walls",
 ]
 
@@ -151,6 +152,14 @@ def pose_clear_of_walls(
                 f"reset option {name} {pose!r} puts the robot's body into the wall "
                 f"{((ax, ay), (bx, by))!r}"
             )
+
+
+#: Bound of the encoders' speed (m/s) and yaw-rate (rad/s) observations. The robot's top
+#: speeds at full torque are 33.3 m/s straight and 41.4 rad/s spinning (Table 1), but a crash
+#: can turn the energy of straight driving into yaw (up to 50.6 rad/s, 54.2 with the 20 kg
+#: load, more with domain randomisation); the envs refuse options whose robot could exceed
+#: this (:func:`wmr_gym.envs.core.check_rate_bounds`), so no reading is clipped.
+RATE_BOUND = 100.0
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..world import open_floor
-from .base import Episode, ObsField, ObsLayout, Overlay, StepResult, Task, finite_option
+from .base import (
+    RATE_BOUND,
+    Episode,
+    ObsField,
+    ObsLayout,
+    Overlay,
+    StepResult,
+    Task,
+    finite_option,
+)
 
 if TYPE_CHECKING:
     from ..envs.core import Sim
@@ -44,8 +53,9 @@ class PointToPoseTask(Task):
             ObsField("cos_heading_error", "cos of the heading error (goal - estimate)", -1, 1),
             ObsField("sin_heading_error", "sin of the heading error", -1, 1),
             ObsField("goal_distance", "distance to the goal", 0, 60, "m"),
-            ObsField("speed", "speed v from the encoders", -40, 40, "m/s"),
-            ObsField("yaw_rate", "yaw rate w from the encoders", -40, 40, "rad/s"),
+            # bounds that every accepted robot respects (envs.core.check_rate_bounds)
+            ObsField("speed", "speed v from the encoders", -RATE_BOUND, RATE_BOUND, "m/s"),
+            ObsField("yaw_rate", "yaw rate w from the encoders", -RATE_BOUND, RATE_BOUND, "rad/s"),
             ObsField("x_est", "estimated x", -20, 20, "m"),
             ObsField("y_est", "estimated y", -20, 20, "m"),
             ObsField("cos_theta_est", "cos of the estimated heading", -1, 1),

@@ -19,6 +19,7 @@ from ..world import (
     thesis_wall,
 )
 from .base import (
+    RATE_BOUND,
     Episode,
     ObsField,
     ObsLayout,
@@ -108,8 +109,9 @@ class WallFollowTask(Task):
                 "rad",
             ),
             ObsField("wall_seen", "wall seen by both left sonars (1) or not (0)", 0, 1),
-            ObsField("speed", "speed v from the encoders", -40, 40, "m/s"),
-            ObsField("yaw_rate", "yaw rate w from the encoders", -40, 40, "rad/s"),
+            # bounds that every accepted robot respects (envs.core.check_rate_bounds)
+            ObsField("speed", "speed v from the encoders", -RATE_BOUND, RATE_BOUND, "m/s"),
+            ObsField("yaw_rate", "yaw rate w from the encoders", -RATE_BOUND, RATE_BOUND, "rad/s"),
             ObsField("last_action_left", "previous action, left", -1, 1),
             ObsField("last_action_right", "previous action, right", -1, 1),
             ObsField("reference_distance", "reference distance", 0, 5, "m"),
