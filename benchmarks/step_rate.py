@@ -99,16 +99,15 @@ def main(argv: list[str] | None = None) -> dict:
 
     if args.json and (problem := check_output_file(args.json, "--json")):
         ap.error(problem)  # before the rounds, not after them
-    # (label, env id, kwargs): the defaults, and each env with a coarser physics step (2
-    # sub-steps per control step instead of 5), the knob that trades accuracy for speed
     # (label, env id, kwargs, compiled loops on): the defaults, and each env with a coarser
-    # physics step (2 sub-steps per control step instead of 5), the knob that trades accuracy
-    # for speed; with --numpy, each default env again without the compiled loops
+    # physics step (4 sub-steps per control step instead of 5: the coarsest the contact check
+    # accepts at the 0.05 s control step), the knob that trades accuracy for speed; with
+    # --numpy, each default env again without the compiled loops
     variants = [("", True)] + ([(" (NumPy)", False)] if args.numpy and _kernels.NUMBA else [])
     configs = [("CartPole-v1", "CartPole-v1", {}, True)]
     for env_id in wmr_gym.ENV_IDS:
         configs += [(env_id + tag, env_id, {}, on) for tag, on in variants]
-        configs.append((f"{env_id} (physics_dt=0.025)", env_id, {"physics_dt": 0.025}, True))
+        configs.append((f"{env_id} (physics_dt=0.0125)", env_id, {"physics_dt": 0.0125}, True))
     ids = [c[0] for c in configs]
     samples: dict[str, list[float]] = {i: [] for i in ids}
     vec_cfg = [("CartPole-v1", "CartPole-v1", True)] + [

@@ -69,6 +69,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pymunk
 import pymunk.batch as pb
+from pymunk._chipmunk_cffi import lib as _cp
 
 from . import _kernels
 from .dynamics import DEFAULT_WEIGHTS, DynamicsWeights, forward_prepared, forward_traction
@@ -85,6 +86,11 @@ __all__ = [
     "ParamsBatch",
     "wheels_from_action",
     "action_order",
+    "top_speed_m_per_s",
+    "contact_travel_limit_m",
+    "reachable_rates",
+    "check_physics_dt",
+    "CONTACT_SLOP_M",
 ]
 
 ROBOT_COLLISION_TYPE = 1
@@ -99,6 +105,9 @@ OUTLINE_SAMPLES = ((1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1),
 REGION_SPACING_M = 200.0
 #: the plant's traction models (``BatchPlant(traction=...)``, the envs' ``traction`` option)
 TRACTION_MODES = ("no_slip", "friction_circle")
+#: Overlap (m) a robot may keep with a wall after a physics step (Chipmunk's collision slop):
+#: deeper overlaps are undone at the end of the step (:meth:`BatchPlant._space_step`).
+CONTACT_SLOP_M = 0.005
 
 _STATE_FIELDS = (
     pb.BodyFields.POSITION
@@ -107,6 +116,82 @@ _STATE_FIELDS = (
     | pb.BodyFields.ANGULAR_VELOCITY
 )
 _FORCE_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+
+
+def top_speed_m_per_s(params: RobotParams, radius_m: float | None = None) -> float:
+    """The highest rim speed (m/s) a driven wheel of radius ``radius_m`` (default nominal)
+    reaches at the motor torque limit: where the drive's power ``beta tau_max / R |u|`` is
+    all spent in viscous drive-train friction ``(xi_v / 2) u^2`` (Coulomb and rolling friction
+    only lower it): ``2 beta tau_max / (R xi_v)``, 33.3 m/s for Table 1 (the robot measures
+    33.15 m/s driving straight and 41.4 rad/s = 33.15 m/s / l_a spinning). ``inf`` without
+    viscous friction (nothing then limits the speed)."""
+    r = params.wheel_radius_m if radius_m is None else radius_m
+    tau = max(abs(params.motor_torque_max_nm), abs(params.motor_torque_min_nm))
+    xi = params.viscous_friction_kg_per_s
+    return math.inf if xi <= 0 else 2.0 * params.gear_ratio * tau / (r * xi)
+
+
+def reachable_rates(params: RobotParams, top_speed: float) -> tuple[float, float]:
+    """Bounds (|v| m/s, |w| rad/s) that the robot's speed and yaw rate never exceed when
+    started at rest, with wheel rim speeds of at most ``top_speed`` at full torque.
+
+    Energy: the kinetic energy ``E = a v^2 + b (l_a w)^2`` (``a = (M + m_w) / 2``,
+    ``b = (I_z + m_w l_a^2) / (2 l_a^2)``, the wheels' spin included) can grow only where the
+    motors' power ``sum beta tau_max / R |u_i|`` exceeds the viscous loss ``sum xi_v / 2 u_i^2``
+    (``u_i = v +/- l_a w``, the rim speeds), a disc per quadrant of (u_1, u_2) through the
+    origin and (V, V); Coulomb and rolling friction, the lateral no-slip impulse and the
+    inelastic wall contacts only take energy away. So ``E <= E*``, its largest value on those
+    discs, and ``|v| <= sqrt(E* / a)``, ``|w| <= sqrt(E* / b) / l_a``: for Table 1 33.3 m/s and
+    50.7 rad/s (a crash can turn the whole energy of straight driving into yaw)."""
+    if not math.isfinite(top_speed):
+        return math.inf, math.inf
+    la, mw = params.half_track_m, params.wheel_mass_kg
+    a = 0.5 * (params.total_mass_kg + mw)
+    b = 0.5 * (params.yaw_inertia_kg_m2 + mw * la * la) / (la * la)
+    # on the disc of quadrant (+, +): s = V (1 + x) / 2, t = V sqrt(1 - x^2) / 2, x in [-1, 1]
+    # (s = (u1 + u2) / 2, t = (u1 - u2) / 2); quadrant (+, -) swaps s and t
+    best = 0.0
+    for p, q in ((a, b), (b, a)):  # E / (V^2 / 4) = p (1 + x)^2 + q (1 - x^2)
+        xs = [-1.0, 1.0] + ([p / (q - p)] if q > p and -1.0 <= p / (q - p) <= 1.0 else [])
+        best = max(best, *(p * (1 + x) ** 2 + q * (1 - x * x) for x in xs))
+    e_star = best * top_speed**2 / 4.0
+    return math.sqrt(e_star / a), math.sqrt(e_star / b) / la
+
+
+def contact_travel_limit_m(params: RobotParams, wall_thickness_m: float) -> float:
+    """The farthest (m) the robot may move in one physics step for the contacts to be resolved:
+    half of (its smallest half-extent plus half the wall's thickness). A robot that hit a wall
+    is moved back out along the contact normal (:meth:`BatchPlant._space_step`); that is the
+    right way out only while the wall's centre line is still ahead of the robot's centre, i.e.
+    while the step moved it less than ``min(l_a, l_b) + thickness / 2`` into the wall (0.9 m
+    for Table 1); the factor 1/2 covers speeds above :func:`top_speed_m_per_s` (a spinning
+    robot's corner, 1.41 times faster, hitting a wall gives its centre up to that speed)."""
+    return 0.5 * (min(params.half_track_m, params.half_length_m) + 0.5 * wall_thickness_m)
+
+
+def check_physics_dt(
+    dt: float, top_speed: float, params: RobotParams, wall_thickness_m: float, option: str
+) -> None:
+    """``ValueError`` (naming ``option``) unless a robot whose centre's top speed is
+    ``top_speed`` (m/s; the mean of its wheels' :func:`top_speed_m_per_s`) moves at most
+    :func:`contact_travel_limit_m` in one physics step of ``dt`` seconds."""
+    limit = contact_travel_limit_m(params, wall_thickness_m)
+    if not math.isfinite(top_speed):
+        raise ValueError(
+            f"{option}: a robot without viscous drive-train friction (params."
+            "viscous_friction_kg_per_s = 0) has no top speed, so no physics step keeps its wall "
+            "contacts resolvable; give it viscous friction (or keep domain_randomization's "
+            "friction below 1)"
+        )
+    if top_speed * dt > limit:
+        raise ValueError(
+            f"{option}: physics_dt = {dt!r} s is too long for the contact solver: at its top "
+            f"speed of {top_speed:.3g} m/s the robot moves {top_speed * dt:.3g} m per physics "
+            f"step, more than {limit:.3g} m (half of its smallest half-extent plus half the "
+            f"{wall_thickness_m:g} m wall thickness): a wall it drives into could get past its "
+            "centre within one step and push it out on the far side, through the wall; use "
+            f"physics_dt <= {limit / top_speed:.3g} s, or a lower torque limit"
+        )
 
 
 def wheels_from_action(action_lr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -311,9 +396,14 @@ class BatchPlant:
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.iterations = 20
-        space.collision_slop = 0.005  # m of allowed overlap
-        space.collision_bias = 1e-5  # overlap left after 1 s: resolve penetration quickly
+        space.collision_slop = CONTACT_SLOP_M
+        # Chipmunk corrects no overlap itself (its correction is a hidden per-body bias velocity
+        # that no pickle keeps): the plant moves a robot out of a wall after each step instead
+        # (:meth:`_space_step`)
+        space.collision_bias = 1.0
         self.space = space
+        #: this step's overlaps, (robot, normal x, normal y, depth m), from the post-solve callback
+        self._overlaps: list[tuple[int, float, float, float]] = []
         self.bodies: list[pymunk.Body] = []
         self._id_to_index: dict[int, int] = {}
         self._robot_ids = np.zeros(self.n, dtype=np.uintp)  # robot i's body id
@@ -446,6 +536,16 @@ class BatchPlant:
                     f"BatchPlant: world {world.name!r} spans {world.bounds()!r} m; worlds must "
                     f"lie within +/-{half - 10.0:g} m of their origin"
                 )
+            radii = [
+                params.wheel_radius_m if r is None else r for r in (radius_right_m, radius_left_m)
+            ]
+            check_physics_dt(
+                self.dt,
+                0.5 * sum(top_speed_m_per_s(params, r) for r in radii),  # the centre's
+                params,
+                world.wall_thickness_m,
+                f"BatchPlant.place (world {world.name!r})",
+            )
             radius = 0.5 * world.wall_thickness_m
             for a, b in world.walls:
                 seg = pymunk.Segment(
@@ -607,7 +707,7 @@ class BatchPlant:
             rec[order, tc] = self.inertia * (wn - w) / dt
             self._set_buf.set_float_buf(rec.reshape(-1))
             pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
-            space.step(dt)
+            self._space_step(dt)
             self._read_state()
         self._diagnostics(skid_any, lat, sol, trac)
         self.castor_lifted = lift_any
@@ -641,7 +741,7 @@ class BatchPlant:
             )  # fmt: skip
             self._set_buf.set_float_buf(rec.reshape(-1))
             pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
-            space.step(dt)
+            self._space_step(dt)
             self._read_state()
         self.skidding = skid_any
         self.castor_lifted = lift_any
@@ -666,7 +766,7 @@ class BatchPlant:
         self.applied_torque_nm[0] = (c1, c2)
         self.in_contact[0] = False
         self.contact_impulse_ns[0] = 0.0
-        dt, space, body = self.dt, self.space, self.bodies[0]
+        dt, body = self.dt, self.bodies[0]
         model = self.models[0]
         a1, a2 = float(self.wheel_angle_rad[0, 0]), float(self.wheel_angle_rad[0, 1])
         m, iz = body.mass, body.moment
@@ -704,7 +804,7 @@ class BatchPlant:
             lift_any = lift_any or loads[2] < 0.0 or loads[3] < 0.0
             body.force = (m * (vxn - vx) / dt, m * (vyn - vy) / dt)
             body.torque = iz * (wn - w) / dt
-            space.step(dt)
+            self._space_step(dt)
         self.wheel_angle_rad[0] = (a1, a2)
         if speed_line:
             self.applied_torque_nm[0] = (c1, c2)
@@ -759,10 +859,55 @@ class BatchPlant:
             arbiter.process_collision = False
 
     def _on_contact(self, arbiter, space, data) -> None:
-        """Chipmunk's post-solve callback: called only for robot-wall pairs in contact."""
+        """Chipmunk's post-solve callback: called only for robot-wall pairs in contact.
+
+        Records the contact and its overlap, then forgets the contact's accumulated impulses:
+        Chipmunk would start the next step's solve from them (warm starting), state that a pickle
+        or copy of the Space does not carry exactly (pymunk gives the copy's shapes new ids, so the
+        cached impulses no longer match). Every step then solves its contacts from zero, as a
+        first contact, and depends only on the bodies' positions and velocities."""
         i = self._id_to_index[arbiter.shapes[0].body.id]
         self.in_contact[i] = True
         self.contact_impulse_ns[i] += abs(arbiter.total_impulse)
+        # the cffi arbiter: pymunk has no public setter for the cached impulses (and its
+        # contact_point_set is slow); Chipmunk's own accessors, in the handler's shape order
+        arb = arbiter._arbiter
+        count = arb.count
+        depth = -min(_cp.cpArbiterGetDepth(arb, k) for k in range(count))
+        if depth > CONTACT_SLOP_M:
+            n = _cp.cpArbiterGetNormal(arb)  # from the robot into the wall
+            self._overlaps.append((i, n.x, n.y, depth))
+        for k in range(count):
+            con = arb.contacts[k]
+            con.jnAcc = 0.0
+            con.jtAcc = 0.0
+
+    def _space_step(self, dt: float) -> None:
+        """Chipmunk's step, then every robot that overlaps a wall by more than
+        :data:`CONTACT_SLOP_M` moved straight out along the contact normals until it overlaps by
+        that much (Chipmunk has already stopped its motion into the wall; the body now stands
+        where it hit). So a robot never ends a step deeper in a wall than the slop, whatever its
+        speed; :func:`max_physics_dt` bounds the step so that the wall a robot hit is still behind
+        its centre when this happens (else it would be pushed out on the far side)."""
+        self.space.step(dt)
+        if not self._overlaps:
+            return
+        by_robot: dict[int, list[tuple[float, float, float]]] = {}
+        for i, nx, ny, depth in self._overlaps:
+            by_robot.setdefault(i, []).append((nx, ny, depth))
+        self._overlaps.clear()
+        for i, cons in by_robot.items():
+            cons.sort()  # the same result whatever order Chipmunk reported the contacts in
+            tx = ty = 0.0
+            for _ in range(4):  # Gauss-Seidel over the contacts (walls meet at corners)
+                for nx, ny, depth in cons:
+                    excess = depth + nx * tx + ny * ty - CONTACT_SLOP_M
+                    if excess > 0.0:
+                        tx -= excess * nx
+                        ty -= excess * ny
+            body = self.bodies[i]
+            x, y = body.position
+            body.position = (x + tx, y + ty)
 
     def _read_state(self) -> None:
         """Pose, world velocity and yaw rate of every robot, and the body-frame speed v."""
