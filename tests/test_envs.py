@@ -193,7 +193,7 @@ def test_collision_terminates_with_cost():
     env.reset(seed=0, options={"case": "thesis_1"})
     info = {}
     for _ in range(200):  # turn left into the wall at x = -1
-        _, _, term, _, info = env.step(np.array([-0.2, 0.6], dtype=np.float32))
+        _, _, term, _, info = env.step(np.array([0.2, 0.6], dtype=np.float32))
         if term:
             break
     assert term and info["collision"] and info["cost"] == 1.0 and not info["is_success"]

@@ -77,17 +77,9 @@ def watch_substeps(sim, record) -> None:
     plant._space_step = checked
 
 
-# The no-slip plant gains speed while it skids in a turn (from rest, torques (30, 20) N m
-# reach 1,081 m/s within 30 s; the motors can give at most 44 kW, the gain is ~250 kW): the
-# sub-step's forward speed is taken in the old heading's frame and the lateral one in the new
-# frame. Beyond its top speed a robot can cross a wall within one physics step. Dynamics side
-# (plant._substep), not this module's; these tests pass once the skid conserves energy.
-SKID_GAIN = pytest.mark.xfail(
-    strict=True, reason="the no-slip plant gains kinetic energy while skidding (plant._substep)"
-)
-
-
 def test_no_speed_gain_while_skidding_in_a_turn():
+    """From rest, torques (30, 20) N m: the robot skids round a circle. Before the skid fix in
+    plant._substep it passed its top speed within 2 s and reached 1,081 m/s within 30 s."""
     plant = BatchPlant(1, P, 0.01)
     plant.place(0, P, None, (0.0, 0.0, 0.0))
     fastest = 0.0
@@ -97,13 +89,8 @@ def test_no_speed_gain_while_skidding_in_a_turn():
     assert fastest <= top_speed_m_per_s(P) * 1.01, fastest
 
 
-test_no_speed_gain_while_skidding_in_a_turn = SKID_GAIN(test_no_speed_gain_while_skidding_in_a_turn)
-
-
 # --- item 3: walls hold ----------------------------------------------------------------------
-@pytest.mark.parametrize(
-    "env_id", ["WMRWallFollow-v0", pytest.param("WMRPointToPoseGoal-v0", marks=SKID_GAIN)]
-)
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v0", "WMRPointToPoseGoal-v0"])
 def test_full_torque_into_walls_never_sinks_nor_leaves_the_room(env_id):
     """64 sub-envs x 400 control steps of bang-bang full torque per id (51,200 steps in all, at
     the default rates): wall following ends an episode at each crash; the goal task keeps
@@ -238,7 +225,7 @@ def test_a_clone_made_in_contact_continues_exactly(env_id, how):
     clones = 0
     for seed in range(6):
         env = gym.make(env_id).unwrapped
-        push = np.array([1.0, 0.6])
+        push = np.array([1.0, 0.9])  # a wide curve: every seed's robot reaches a wall
         if not _drive_until_contact(env, seed, push):
             continue
         for _ in range(4):  # clone at successive steps of the contact

@@ -305,8 +305,14 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     need = -m * lat_free
     skid = xp.abs(need) > cap
     lat_new = xp.where(skid, lat_free + xp.copysign(cap, need) / m, 0.0)
-    vx_new = v_new * cn - lat_new * sn
-    vy_new = v_new * sn + lat_new * cn
+    # forward: a gripping robot turns its velocity with the body (the tyres' lateral force is
+    # centripetal and does no work); a skidding one keeps the old velocity's component along the
+    # new heading, as the capped lateral impulse changes only the lateral one (taking the
+    # forward speed of the old frame there would add m v_lat w per unit time: energy from
+    # nowhere, issue 12's skid runaway)
+    fwd = xp.where(skid, vx * cn + vy * sn + vdot * dt, v_new)
+    vx_new = fwd * cn - lat_new * sn
+    vy_new = fwd * sn + lat_new * cn
     return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
 
 
