@@ -20,7 +20,8 @@ the heading is steered to an approach angle proportional to the distance error (
 makes the distance error a second-order system with natural frequency ``sqrt(k_psi v / L)``;
 speed and yaw-rate commands are tracked by computed torque. When the wall is not seen the robot
 turns left to find it (thesis case 2 starts with the wall behind it); when the front sonar sees
-a wall close ahead (a room's corner) it turns right.
+a wall close ahead (a room's corner) it turns right; when the wall it followed ends (a convex
+corner) it goes round the wall's end and onto the next wall by the left-front sonar alone.
 """
 
 from __future__ import annotations
@@ -383,8 +384,13 @@ class ThesisWallFollow(_Controller):
     ``k_vel`` (1/s) velocity-loop gain; ``accel_limit`` (m/s^2) on the speed command;
     ``corner_turn_radius_m`` for the right turn at a wall ahead. ``filter_sonar`` (default on)
     carries the wall estimate through sonar hold, dropouts and outliers by odometry
-    (``sonar_gain``, ``gate_m``, ``gate_rad``, ``gate_updates``, ``hold_lost_s``; see
-    :meth:`_wall_estimate`); off, the raw pair geometry is used as the thesis does.
+    (``sonar_gain``, ``gate_m``, ``gate_rad``, ``gate_updates``, ``hold_lost_s``,
+    ``max_error_m``, ``reacquire_m``, ``reacquire_rad``; see :meth:`_wall_estimate`); off, the
+    raw pair geometry is used as the thesis does. Round a convex corner (the wall lost after it
+    was followed) it turns on a circle about the wall's end until the left-front sonar sees the
+    next wall, then steers on that one range (``corner_seen_m``, ``k_corner``; see
+    :meth:`_round_corner`). ``sonar_spacing_m`` is the left pair's spacing (``from_env``: the
+    env's).
     """
 
     params: RobotParams = THESIS_PARAMS
@@ -404,14 +410,23 @@ class ThesisWallFollow(_Controller):
     gate_updates: int = 3
     hold_lost_s: float = 0.4
     max_wall_angle_rad: float = 1.0
+    sonar_spacing_m: float = 1.2
+    max_error_m: float = 1.0
+    reacquire_m: float = 0.1
+    reacquire_rad: float = 0.1
+    corner_seen_m: float = 1.0
+    k_corner: float = 3.0
     torque_limit_nm: float | None = None
 
     @classmethod
     def from_env(cls, env, **kwargs) -> ThesisWallFollow:
-        """As for every controller, plus the env's target speed."""
+        """As for every controller, plus the env's target speed and sonar spacing."""
+        u = env.unwrapped
         kwargs.setdefault(
-            "target_speed_m_per_s", getattr(env.unwrapped, "target_speed", cls.target_speed_m_per_s)
+            "target_speed_m_per_s", getattr(u, "target_speed", cls.target_speed_m_per_s)
         )
+        task = getattr(u, "task", None)
+        kwargs.setdefault("sonar_spacing_m", getattr(task, "sonar_spacing_m", cls.sonar_spacing_m))
         return super().from_env(env, **kwargs)
 
     def _initial_state(self, obs):
@@ -423,6 +438,9 @@ class ThesisWallFollow(_Controller):
             "last_raw": None,
             "since_valid_s": math.inf,
             "rejected": 0,
+            "near": False,  # the estimate has been within max_error_m of the reference
+            "cand": None,  # after a loss: the last fresh reading, carried by odometry
+            "cand_n": 0,  # ... and how many fresh readings in a row agreed with it
         }
 
     def _wall_estimate(self, obs, st) -> tuple[float, float, bool]:
@@ -434,8 +452,12 @@ class ThesisWallFollow(_Controller):
         more than ``gate_m`` / ``gate_rad`` is an outlier (a random echo) and is ignored unless
         ``gate_updates`` in a row agree (then the wall really changed: a corner). A pair
         reading steeper than ``max_wall_angle_rad`` is no wall (the front sonar looks past a
-        convex corner). After ``hold_lost_s`` without a valid reading the wall counts as lost
-        (and the next valid reading starts the estimate afresh).
+        convex corner), nor is one ``max_error_m`` off the reference once the wall has been
+        held nearer (a wall seen past a convex corner's end). After ``hold_lost_s`` without a
+        valid reading the wall counts as lost; it is found again on ``gate_updates`` fresh
+        readings in a row that agree with each other (carried by odometry) within
+        ``reacquire_m`` / ``reacquire_rad``, and not while the rear sonar still reads the lost
+        wall and the front one another (:meth:`_straddles`).
         """
         e, psi, valid = (
             float(obs[WF["wall_distance_error"]]),
@@ -454,10 +476,37 @@ class ThesisWallFollow(_Controller):
         # a pair whose wall angle is steeper than max_wall_angle_rad does not see one wall: at a
         # convex corner the front sonar looks past the wall's end (go round it, as if lost)
         valid = valid and abs(psi) <= self.max_wall_angle_rad
-        if valid:
-            lost = st["since_valid_s"] > self.hold_lost_s
+        # once the wall has been held near the reference, a pair reading max_error_m or more
+        # off it is not that wall (another wall seen past a convex corner's end)
+        valid = valid and not (st["near"] and abs(e) > self.max_error_m)
+        lost = st["since_valid_s"] > self.hold_lost_s
+        if valid and est is not None and lost and self._straddles(obs, est, raw):
+            valid = False  # going round a convex corner: the rear sonar still sees the last wall
+        if valid and est is not None and lost:
+            # re-acquire after a loss only on gate_updates fresh readings that agree with each
+            # other (carried by odometry): a pair straddling a convex corner (front sonar on the
+            # next wall, rear on the last) changes its angle faster than the robot turns
+            cand = st["cand"]
+            if cand is not None:
+                cand = (cand[0] - v * math.sin(cand[1]) * dt, cand[1] + w * dt)
+            if fresh:
+                agree = (
+                    cand is not None
+                    and abs(e - cand[0]) <= self.reacquire_m
+                    and abs(psi - cand[1]) <= self.reacquire_rad
+                )
+                st["cand_n"] = st["cand_n"] + 1 if agree else 1
+                cand = (e, psi)
+            st["cand"] = cand
+            if st["cand_n"] < self.gate_updates:
+                valid = False  # not yet: still lost
+            else:
+                est, st["cand"], st["cand_n"] = (e, psi), None, 0
+                st["since_valid_s"], st["rejected"] = 0.0, 0
+        elif valid:
             st["since_valid_s"] = 0.0
-            if est is None or lost:
+            st["cand"], st["cand_n"] = None, 0
+            if est is None:
                 est = (e, psi)
             elif fresh:
                 de, dpsi = e - est[0], psi - est[1]
@@ -469,12 +518,54 @@ class ThesisWallFollow(_Controller):
                     st["rejected"] += 1
                     if st["rejected"] >= self.gate_updates:
                         est, st["rejected"] = (e, psi), 0
-        else:
+        if not valid:
             st["since_valid_s"] += dt
+        if est is not None and abs(est[0]) < self.max_error_m:
+            st["near"] = True
         st["est"] = est
         if est is None or st["since_valid_s"] > self.hold_lost_s:
             return 0.0, 0.0, False
         return est[0], est[1], True
+
+    def _straddles(self, obs, est, raw) -> bool:
+        """Whether the pair straddles a corner: the rear sonar still reads the wall of the
+        estimate (carried by odometry) while the front one reads another.
+
+        Each sonar's range predicted from the estimate is its perpendicular distance to that
+        wall, ``d_ref + e -/+ x_s sin(psi) - l_a cos(psi)`` (front / rear, ``x_s`` half the
+        pair's spacing), the model :func:`wmr_gym.sensors.wall_geometry_from_pair` inverts.
+        Past ``max_wall_angle_rad`` the old wall is out of the sonars' sight: no test.
+        """
+        e, psi = est
+        if abs(psi) > self.max_wall_angle_rad:
+            return False
+        d = float(obs[WF["reference_distance"]]) + e
+        xs, la = 0.5 * self.sonar_spacing_m, self.params.half_track_m
+        front = d - xs * math.sin(psi) - la * math.cos(psi)
+        rear = d + xs * math.sin(psi) - la * math.cos(psi)
+        return abs(raw[1] - rear) <= self.gate_m < abs(raw[0] - front)
+
+    def _round_corner(self, obs, v_des: float, d_ref: float) -> float:
+        """Yaw rate going round a convex corner (the wall was followed, then lost).
+
+        The robot turns left on a circle of radius ``d_ref`` about the wall's end, as long as
+        the left-front sonar sees nothing within ``corner_seen_m`` of the range it reads on
+        the reference line parallel to a wall, ``r_ref = d_ref - l_a``. Once it sees the next
+        wall, it steers on that single range, ``w = k_corner (r - r_ref)`` (clamped to the
+        circle's rate either way): on the circle about the corner, gamma short of parallel to
+        the next wall, the sonar's axis meets that wall at ``r_ref + x_s tan(gamma)`` (``x_s``
+        the sonar's mount ahead of the centre of mass), so the turn ends parallel to the next
+        wall at the reference distance, whatever the corner's angle. After it the same law
+        holds the line (``r - r_ref ~ e - x_s psi``, so ``e'' + k x_s e' + k v e = 0``, stable)
+        until the rear sonar, ``x_s`` behind the centre of mass, has passed the corner and the
+        pair takes over. An open-ended circle would turn on into the next wall before that.
+        """
+        w_circle = v_des / d_ref
+        r = float(obs[WF["sonar_left_front"]])
+        r_ref = d_ref - self.params.half_track_m
+        if r >= r_ref + self.corner_seen_m:
+            return w_circle
+        return max(-w_circle, min(w_circle, self.k_corner * (r - r_ref)))
 
     def _act(self, obs, st):
         front = obs[WF["sonar_front"]]
@@ -494,11 +585,15 @@ class ThesisWallFollow(_Controller):
                 -self.max_approach_rad, min(self.max_approach_rad, e / self.approach_length_m)
             )
             w_des = self.k_psi * (psi_des - psi)
+        elif st["seen"]:
+            st["turning"] = False
+            v_des = self.target_speed_m_per_s * 0.6
+            w_des = self._round_corner(obs, v_des, d_ref)
         else:
             st["turning"] = False
-            # not seen yet: turn left on the spot-ish to find it; lost (a convex corner): go round
-            v_des = self.target_speed_m_per_s * 0.6 if st["seen"] else self.search_speed_m_per_s
-            w_des = v_des / (d_ref if st["seen"] else 0.6)
+            # not seen yet: turn left on the spot-ish to find it
+            v_des = self.search_speed_m_per_s
+            w_des = v_des / 0.6
         dv = self.accel_limit * self.control_dt
         st["v_cmd"] = min(max(v_des, st["v_cmd"] - dv), st["v_cmd"] + dv)
         vdot = self.k_vel * (st["v_cmd"] - v)
