@@ -2,10 +2,11 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from benchmarks import compare
-from wmr_gym.evaluation import EpisodeRecord, summarize, wilson_interval
+from wmr_gym.evaluation import EpisodeRecord, run_episode, summarize, wilson_interval
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "compare"
 
@@ -48,9 +49,25 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
     assert p2p["time_ratio_task_bound"] >= 1.0  # never faster than the bound
     # the thesis's plan driven at its own (slower) scaling: slower than that plan's optimum too
     assert p2p["time_ratio_plan"] >= 1.0 and p2p["bound_fallbacks"] == 0
+    wf = base["WMRWallFollow-v0"]
+    for key in (
+        "tracking_error_rms_straight_m",
+        "tracking_error_rms_corner_m",
+        "collision_rate",
+        "corner_collision_rate",
+    ):
+        assert key in wf and f"{key}_low" in wf and f"{key}_n" in wf
+    assert wf["tracking_error_rms_corner_m"] is not None  # both rooms have corners
     eps = json.loads((out / "episodes.json").read_text())
     assert len(eps) == 8 and {e["seed"] for e in eps} == {0, 1}
     for e in eps:
+        if e["env"] == "WMRWallFollow-v0":
+            for key in (
+                "tracking_error_rms_straight_m",
+                "tracking_error_rms_corner_m",
+                "collision_at_corner",
+            ):
+                assert key in e
         if e["env"] == "WMRPointToPose-v0":
             assert math.isfinite(e["task_bound_s"]) and "time_ratio_task_bound" in e
             if e["success"]:
@@ -197,6 +214,14 @@ def test_committed_benchmark_no_episode_beats_its_task_bound():
         if r["env"] == "WMRPointToPose-v0":
             assert r["time_ratio_task_bound"] is not None and "time_ratio_plan" in r
             assert r["time_ratio_task_bound_n"] == round(r["success_rate"] * r["episodes"])
+    # the classical wall follower on the same seeds: no collision (at a corner or elsewhere),
+    # <= 2 cm RMS on straight walls (mean over the episodes), both RMS split reported per episode
+    wf = next(r for r in rows if r["env"] == "WMRWallFollow-v0" and r["controller"] == "baseline")
+    assert wf["collision_rate"] == 0 and wf["corner_collision_rate"] == 0
+    assert wf["success_rate"] == 1.0 and wf["tracking_error_rms_straight_m"] <= 0.02
+    wf_eps = [e for e in eps if e["env"] == "WMRWallFollow-v0" and e["controller"] == "baseline"]
+    assert {e["seed"] for e in wf_eps} == set(range(20))
+    assert all("tracking_error_rms_corner_m" in e for e in wf_eps)
 
 
 def test_plotted_error_bars_stay_inside_the_physical_range():
@@ -213,3 +238,86 @@ def test_plotted_error_bars_stay_inside_the_physical_range():
     compare_row.update(final_position_error_m_low=0.0, final_position_error_m_high=0.03)
     m, err = compare._error_bars(rows, "final_position_error_m")
     assert m[0] - err[0][0] == 0.0  # clipped at 0 m, not below
+
+
+class _ScriptedWallEnv:
+    """A stand-in env that walks a given list of poses with given wall-distance errors (what
+    ``run_episode`` reads from a wall-following env), colliding at step ``collide_at``."""
+
+    control_dt = 0.05
+    spec = None
+
+    def __init__(self, world, poses, errors, collide_at=None):
+        self.world, self.poses, self.errors, self.collide_at = world, poses, errors, collide_at
+        self.unwrapped = self
+
+    def _info(self, k):
+        return {
+            "pose": np.array(self.poses[k]),
+            "reference_distance_m": 1.5,
+            "distance_error_m": self.errors[k],
+            "heading_error_rad": 0.0,
+            "motor_torque": np.zeros(2),
+            "saturated": np.zeros(2, bool),
+            "collision": k == self.collide_at,
+            "is_success": False,
+            "energy_j": 0.0,
+        }
+
+    def reset(self, seed=None, options=None):
+        self.k = 0
+        return np.zeros(11, np.float32), self._info(0)
+
+    def step(self, action):
+        self.k += 1
+        info = self._info(self.k)
+        done = self.k == len(self.poses) - 1 or info["collision"]
+        return np.zeros(11, np.float32), 0.0, done, False, info
+
+
+class _Still:
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros(2), state
+
+
+def _walk_room():
+    """Along the reference line of room(12, 10) followed 1.5 m from its walls (0.2 m thick):
+    the line's corners are at 1.5 + 0.1 from the walls' centre lines, (1.6, 1.6), (10.4, 1.6),
+    (10.4, 8.4), (1.6, 8.4). From (4.5, 8.4) east to the corner, then south to (10.4, 4.5),
+    5 cm a step: 0.3 m off for the first 6 steps (not yet on the line), then +/-2 cm on the
+    straight walls and +/-10 cm within 2.5 m of a corner (known RMS: 2 cm and 10 cm)."""
+    from wmr_gym.world import room
+
+    corners = [(1.6, 1.6), (10.4, 1.6), (10.4, 8.4), (1.6, 8.4)]
+    east = [(4.5 + 0.05 * i, 8.4, 0.0) for i in range(118)]  # 4.5 .. 10.35
+    south = [(10.4, 8.4 - 0.05 * i, -math.pi / 2) for i in range(79)]  # 8.4 .. 4.5
+    poses = east + south
+    zone = [min(math.hypot(x - cx, y - cy) for cx, cy in corners) < 2.5 for x, y, _ in poses]
+    errors = [0.3 if k < 6 else (0.1 if zone[k] else 0.02) * (-1) ** k for k in range(len(poses))]
+    return room(12.0, 10.0), poses, errors, zone
+
+
+def test_wall_rms_straight_and_corner_on_a_scripted_walk_with_a_known_answer():
+    world, poses, errors, zone = _walk_room()
+    rec = run_episode(_ScriptedWallEnv(world, poses, errors), _Still(), 0)
+    assert rec.tracking_error_rms_straight_m == pytest.approx(0.02, rel=1e-9)
+    assert rec.tracking_error_rms_corner_m == pytest.approx(0.1, rel=1e-9)
+    # all steps after the reset: the 0.3 m acquisition is in the overall RMS only
+    steps = range(1, len(poses))
+    n_acq = sum(1 for k in steps if k < 6)
+    n_corner = sum(1 for k in steps if zone[k])
+    n_straight = len(steps) - n_acq - n_corner
+    assert n_corner > 10 and n_straight > 10 and not any(zone[:6])
+    overall = math.sqrt((n_acq * 0.09 + n_straight * 0.02**2 + n_corner * 0.1**2) / len(steps))
+    assert rec.tracking_error_rms_m == pytest.approx(overall, rel=1e-9)
+    assert not rec.collision and not rec.collision_at_corner
+
+
+@pytest.mark.parametrize("where,at_corner", [("straight", False), ("corner", True)])
+def test_collision_at_corner_flag_follows_the_corner_zone(where, at_corner):
+    world, poses, errors, zone = _walk_room()
+    k = next(i for i in range(10, len(poses)) if zone[i] == (where == "corner"))
+    rec = run_episode(_ScriptedWallEnv(world, poses, errors, collide_at=k), _Still(), 0)
+    assert rec.collision and rec.steps == k and rec.collision_at_corner == at_corner
+    s = summarize([rec])
+    assert s["collision_rate"] == 1.0 and s["corner_collision_rate"] == float(at_corner)

@@ -14,6 +14,9 @@ from wmr_gym.controllers import (
 from wmr_gym.dynamics import forward_dynamics, inverse_dynamics
 from wmr_gym.evaluation import BadActionError, run_episode, summarize
 from wmr_gym.params import THESIS_PARAMS as P
+from wmr_gym.tasks.wall_follow import WallFollowTask
+
+WF = WallFollowTask.layout
 
 
 def _run_p2p(ctrl, case, extra_s=3.0, **env_kwargs):
@@ -127,12 +130,21 @@ def test_controller_arguments_checked():
         TimeOptimalPointToPose(families=("teleport",))
 
 
-def test_batched_predict_keeps_one_state_per_env():
-    ctrl = ThesisWallFollow()
-    obs = np.zeros((3, 11), dtype=np.float32)
-    obs[:, 10] = 1.5
-    a, states = ctrl.predict(obs)
-    assert a.shape == (3, 2) and len(states) == 3 and states[0] is not states[1]
+def test_batched_predict_acts_as_one_controller_per_env():
+    """Two episodes stepped side by side: the batched call (one state per env) commands
+    exactly what a controller of its own commands in each, step after step."""
+    envs = [gym.make("WMRWallFollow-v0") for _ in range(2)]
+    obs = np.stack([e.reset(seed=s)[0] for e, s in zip(envs, (0, 1), strict=True)])
+    batched = ThesisWallFollow.from_env(envs[0])
+    own = [ThesisWallFollow.from_env(e) for e in envs]
+    states, own_states = None, [None, None]
+    for _ in range(120):
+        a, states = batched.predict(obs, states)
+        assert len(states) == 2 and states[0] is not states[1]
+        for i in range(2):
+            a_i, own_states[i] = own[i].predict(obs[i], own_states[i])
+            np.testing.assert_array_equal(a[i], a_i)
+        obs = np.stack([e.step(a[i])[0] for i, e in enumerate(envs)])
 
 
 def test_polar_regulator_reaches_random_goals():
@@ -184,12 +196,112 @@ def test_time_optimal_commands_replayed_in_the_model_reach_the_goal():
     assert abs(rv) < 0.15 and abs(rw) < 0.3
 
 
-def test_wall_follower_holds_two_cm_on_straight_walls_with_default_noise():
-    env = gym.make("WMRWallFollow-v0")  # default sonar noise, dropouts and outliers
-    for seed in range(4):
-        rec = run_episode(env, ThesisWallFollow.from_env(env), seed)
-        assert rec.success and not rec.collision, seed
-        assert rec.tracking_error_rms_straight_m <= 0.02, (seed, rec.tracking_error_rms_straight_m)
+def test_wall_follower_on_the_benchmark_seeds_never_collides_and_holds_two_cm():
+    """The benchmark's default seeds 0..19 (rooms and L-rooms with convex corners; seed 10
+    ran into the wall after a convex corner before the corner manoeuvre), default sonar
+    noise, dropouts and outliers: every episode succeeds without touching a wall, and the
+    straight-wall RMS (the benchmark's mean over episodes) is at most 2 cm."""
+    env = gym.make("WMRWallFollow-v0")
+    recs = [run_episode(env, ThesisWallFollow.from_env(env), seed) for seed in range(20)]
+    for rec in recs:
+        assert rec.success and not rec.collision, rec.seed
+    assert summarize(recs)["tracking_error_rms_straight_m"] <= 0.02
+    for rec in recs[:4]:  # seeds with long straight walls: each episode on its own too
+        assert rec.tracking_error_rms_straight_m <= 0.02, rec.seed
+
+
+def _ray_to_walls(px, py, dx, dy, walls, max_range=8.0):
+    """Range along the ray (px, py) + t (dx, dy) to the nearest of the segments; max_range if
+    it meets none."""
+    best = max_range
+    for (ax, ay), (bx, by) in walls:
+        ex, ey = bx - ax, by - ay
+        den = dx * ey - dy * ex
+        if abs(den) < 1e-12:
+            continue
+        t = ((ax - px) * ey - (ay - py) * ex) / den
+        u = ((ax - px) * dy - (ay - py) * dx) / den
+        if t > 0 and 0 <= u <= 1:
+            best = min(best, t)
+    return best
+
+
+def _distance_to_segments(x, y, walls):
+    out = math.inf
+    for (ax, ay), (bx, by) in walls:
+        ex, ey = bx - ax, by - ay
+        u = min(1.0, max(0.0, ((x - ax) * ex + (y - ay) * ey) / (ex * ex + ey * ey)))
+        out = min(out, math.hypot(x - ax - u * ex, y - ay - u * ey))
+    return out
+
+
+@pytest.mark.parametrize("turn_deg", [60.0, 90.0, 120.0])
+def test_round_corner_law_ends_parallel_to_the_next_wall_whatever_the_corner(turn_deg):
+    """Kinematic closed loop of the convex-corner law alone: a unicycle at 0.6 m/s whose yaw
+    rate is what :meth:`ThesisWallFollow._round_corner` commands from an ideal left-front
+    sonar (the range along its axis). The followed wall (surface y = 0, x <= 0) ends at the
+    origin; the next one leaves it at ``turn_deg``. Starting at the wall's end on the
+    reference line, the robot turns round the corner without coming nearer than the
+    reference, ends parallel to the next wall at the reference distance, and holds it."""
+    ctrl = ThesisWallFollow()
+    d_ref, v, dt = 1.5, 0.6, 0.01
+    beta = math.radians(turn_deg)
+    walls = [((-20.0, 0.0), (0.0, 0.0)), ((0.0, 0.0), (20 * math.cos(beta), 20 * math.sin(beta)))]
+    xs, la = 0.5 * ctrl.sonar_spacing_m, ctrl.params.half_track_m
+    x, y, th = 0.0, -d_ref, 0.0
+    obs = np.zeros(11)
+    obs[WF["reference_distance"]] = d_ref
+    closest = math.inf
+    for _ in range(round((beta * d_ref + 5.0) / (v * dt))):
+        c, s = math.cos(th), math.sin(th)
+        sx, sy = x + xs * c - la * s, y + xs * s + la * c  # left-front sonar, looking left
+        obs[WF["sonar_left_front"]] = _ray_to_walls(sx, sy, -s, c, walls)
+        w = ctrl._round_corner(obs, v, d_ref)
+        assert abs(w) <= v / d_ref + 1e-12
+        x, y, th = (
+            x + v * math.cos(th + 0.5 * w * dt) * dt,
+            y + v * math.sin(th + 0.5 * w * dt) * dt,
+            th + w * dt,
+        )
+        closest = min(closest, _distance_to_segments(x, y, walls))
+    assert closest >= d_ref - 0.05  # never nearer the walls than the reference (the body: 0.8)
+    assert abs(math.degrees(th - beta)) < 2.0  # parallel to the next wall
+    # at the reference distance from it (signed distance to its line, on the robot's right)
+    dist = x * math.sin(beta) - y * math.cos(beta)
+    assert abs(dist - d_ref) < 0.03
+
+
+def test_wall_estimate_after_a_loss_ignores_a_pair_straddling_the_corner():
+    """Lost after following a wall (estimate on the line, parallel): a pair whose rear sonar
+    still reads that wall while the front reads another is not taken for the next wall; a
+    pair that agrees with itself over ``gate_updates`` fresh readings is, and a reading a
+    metre or more off the reference is not (another wall past the corner's end)."""
+    from wmr_gym.sensors import wall_geometry_from_pair
+
+    ctrl = ThesisWallFollow(control_dt=0.05)
+    st = ctrl._initial_state(None)
+
+    def obs(front, rear, valid=True):
+        d, psi = wall_geometry_from_pair(front, rear, ctrl.sonar_spacing_m, 0.8)
+        o = np.array([front, rear, 8.0, d - 1.5, psi, float(valid), 0.0, 0.0, 0, 0, 1.5])
+        return o if valid else np.where(np.arange(11) == 5, 0.0, o)
+
+    for k in range(4):  # parallel on the line: both sonars read 1.5 - 0.8 = 0.7 m
+        _, _, ok = ctrl._wall_estimate(obs(0.7 + 1e-3 * k, 0.7), st)
+    assert ok
+    for k in range(10):  # the front sonar loses the wall (0.5 s): lost
+        _, _, ok = ctrl._wall_estimate(obs(8.0 - 1e-3 * k, 0.7, valid=False), st)
+    assert not ok
+    for k in range(8):  # front on the next wall, rear still on the last: a straddle, rejected
+        _, _, ok = ctrl._wall_estimate(obs(1.2 + 1e-3 * k, 0.7), st)
+        assert not ok, k
+    for k in range(3):  # the next wall, 0.3 m farther, both sonars: found on the 3rd fresh one
+        e, psi, ok = ctrl._wall_estimate(obs(1.0 + 1e-3 * k, 1.0), st)
+        assert ok == (k == 2), k
+    assert e == pytest.approx(0.3, abs=0.01) and abs(psi) < 0.01
+    for k in range(3):  # a wall 3.3 m off the reference: not the wall, however consistent
+        _, _, ok = ctrl._wall_estimate(obs(4.0 + 1e-3 * k, 4.0), st)
+    assert st["est"][0] == pytest.approx(0.3, abs=0.01)
 
 
 def test_wall_estimate_ignores_an_outlier_echo_and_rides_through_a_dropout():
