@@ -59,9 +59,17 @@ def _literal(node: ast.AST) -> Any:
 VEC_ENV_KINDS = ("native", "dummy", "subproc")
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, kind: str = "native"):
+def make_vec_env(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict,
+    kind: str = "native",
+    info_keys: tuple[str, ...] = (),
+):
     """SB3 vector env of ``n_envs`` robots, seeded ``seed, seed + 1, ...``, with episode
-    statistics (Monitor / VecMonitor). ``kind`` is one of :data:`VEC_ENV_KINDS`."""
+    statistics (Monitor / VecMonitor). ``kind`` is one of :data:`VEC_ENV_KINDS`; ``info_keys``
+    are the native vector env's per-step ``info`` entries (:class:`wmr_gym.sb3.SB3VecEnv`)."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
@@ -72,7 +80,7 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, kind: st
     if kind == "native":
         from wmr_gym.sb3 import make_sb3_vec_env
 
-        return VecMonitor(make_sb3_vec_env(env_id, n_envs, seed, env_kwargs))
+        return VecMonitor(make_sb3_vec_env(env_id, n_envs, seed, env_kwargs, info_keys))
     subproc = kind == "subproc"
     entry = env_id if ":" in env_id or not env_id.startswith("WMR") else f"wmr_gym:{env_id}"
     return sb3_make_vec_env(

@@ -6,7 +6,12 @@
 The model's VecNormalize statistics are looked up beside it in every layout ``agents.train``,
 SB3 and rl-zoo3 write (``agents.normalization``); missing or unreadable statistics, a model
 whose observation or action space is not the env's, or a non-wmr_gym env are errors (exit 2)
-before any episode runs, and so is an output path that cannot be written. Episode i is reset with seed ``seed + i``. Prints the success rate, time to goal, tracking
+before any episode runs, and so is an output path that cannot be written. PPO and SAC models
+are read alike (which one, from the file). A goal-conditioned model (SAC + HER on
+``WMRPointToPoseGoal-v0``: Dict observations, per-key statistics) is evaluated on the goal id
+(its own success: the dead-reckoned pose, stopped) or on ``WMRPointToPose-v0`` (the flat env's
+success on the true pose, the same seeded episodes: :class:`agents.policy.GoalPolicyOnFlatEnv`).
+Episode i is reset with seed ``seed + i``. Prints the success rate, time to goal, tracking
 error, peak torque and the rest of :func:`wmr_gym.evaluation.summarize`; ``--json`` writes the
 summary (``success_rate`` among its keys) and every episode's record.
 """

@@ -1,7 +1,19 @@
-"""Train a PPO agent on a wmr_gym env (rl-zoo3 conventions, our own thin script).
+"""Train a PPO or SAC agent on a wmr_gym env (rl-zoo3 conventions, our own thin script).
 
     python -m agents.train --env WMRWallFollow-v0 --algo ppo [--n-timesteps N] [--seed S]
         [--log-folder logs] [--vec-env native|dummy|subproc] [--trained-agent PATH]
+    python -m agents.train --env WMRPointToPoseGoal-v0 --algo sac   # SAC + HER
+
+SAC on the goal-conditioned id uses SB3's ``HerReplayBuffer`` (``replay_buffer_class`` and
+``replay_buffer_kwargs`` in ``agents/hyperparams/sac.yml``, rl-zoo3's format) with the
+``MultiInputPolicy``; the run checks that HER can work before it starts (a goal-conditioned
+env, ``copy_info_dict`` when ``compute_reward`` reads ``info``, ``learning_starts`` past the
+first episode), and over the native vector env it passes the info entries that
+``compute_reward`` reads (``info_keys``). Dict observations are normalised per key
+(``VecNormalize``; ``norm_obs_keys``); the replay buffer keeps the raw observations and HER
+relabels raw goals, normalising when it samples. A resumed SAC run (``--trained-agent``) starts
+with an empty replay buffer (SB3 saves none with the model): it refills it for
+``learning_starts`` timesteps of random actions (SB3's warm-up) before updating again.
 
 Hyperparameters come from ``agents/hyperparams/<algo>.yml`` keyed by env id (rl-zoo3's format);
 the command line overrides ``n_timesteps``, ``n_envs`` and, with ``-params KEY:VALUE``, any
@@ -60,7 +72,15 @@ from .normalization import (
     save_npz,
 )
 
-VEC_NORMALIZE_KEYS = {"norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon"}
+VEC_NORMALIZE_KEYS = {
+    "norm_obs",
+    "norm_reward",
+    "clip_obs",
+    "clip_reward",
+    "gamma",
+    "epsilon",
+    "norm_obs_keys",
+}
 RUN_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs"}
 
 
@@ -107,31 +127,95 @@ PPO_CHECKS: dict[str, tuple[Any, str]] = {
     "normalize_advantage": (lambda v: isinstance(v, bool), "True or False"),
 }
 PPO_KEYS = set(PPO_CHECKS)
-PPO_POLICIES = {
+POLICIES = {
     "MlpPolicy",
     "CnnPolicy",
     "MultiInputPolicy",
-}  # stable_baselines3 PPO.policy_aliases
+}  # stable_baselines3 PPO.policy_aliases and SAC.policy_aliases
+PPO_POLICIES = POLICIES
+
+
+def _ent_coef(v: Any) -> bool:
+    """A number >= 0, ``auto`` or rl-zoo3's ``auto_<initial>`` (learned, from that value)."""
+    if v == "auto":
+        return True
+    if isinstance(v, str) and v.startswith("auto_"):
+        try:
+            return _num(float(v[5:]), 0.0, strict=True)
+        except ValueError:
+            return False
+    return _num(v, 0.0)
+
+
+def _train_freq(v: Any) -> bool:
+    """An integer >= 1 (steps), or ``(n, "step")`` / ``(n, "episode")``."""
+    if isinstance(v, (list, tuple)):
+        return len(v) == 2 and _int(v[0], 1) and v[1] in ("step", "episode")
+    return _int(v, 1)
+
+
+#: HerReplayBuffer keyword -> (check, what it must be)
+HER_CHECKS: dict[str, tuple[Any, str]] = {
+    "n_sampled_goal": (lambda v: _int(v, 1), "an integer >= 1"),
+    "goal_selection_strategy": (
+        lambda v: v in ("future", "final", "episode"),
+        "one of 'future', 'final', 'episode'",
+    ),
+    "copy_info_dict": (lambda v: isinstance(v, bool), "True or False"),
+    "handle_timeout_termination": (lambda v: isinstance(v, bool), "True or False"),
+}
+#: replay_buffer_class names (rl-zoo3 writes the bare class name)
+REPLAY_BUFFERS = ("HerReplayBuffer",)
+
+# SAC keyword -> (check, what it must be)
+SAC_CHECKS: dict[str, tuple[Any, str]] = {
+    "buffer_size": (lambda v: _int(v, 1), "an integer >= 1"),
+    "batch_size": (lambda v: _int(v, 1), "an integer >= 1"),
+    "learning_rate": (_schedule, "a number > 0 or lin_<number>"),
+    "gamma": (lambda v: _num(v, 0.0, 1.0), "a number in [0, 1]"),
+    "tau": (lambda v: _num(v, 0.0, 1.0, strict=True), "a number in (0, 1]"),
+    "ent_coef": (_ent_coef, "a number >= 0, 'auto' or 'auto_<initial>'"),
+    "target_entropy": (lambda v: v == "auto" or _num(v, -math.inf), "'auto' or a number"),
+    "target_update_interval": (lambda v: _int(v, 1), "an integer >= 1"),
+    "train_freq": (_train_freq, "an integer >= 1 or [n, 'step'|'episode']"),
+    "gradient_steps": (lambda v: _int(v, 1) or v == -1, "an integer >= 1, or -1"),
+    "learning_starts": (lambda v: _int(v, 0), "an integer >= 0"),
+    "policy_kwargs": (lambda v: isinstance(v, dict), "a dict, e.g. dict(net_arch=[256, 256])"),
+    "use_sde": (lambda v: isinstance(v, bool), "True or False"),
+    "sde_sample_freq": (lambda v: _int(v, -1), "an integer >= -1"),
+    "use_sde_at_warmup": (lambda v: isinstance(v, bool), "True or False"),
+    "optimize_memory_usage": (lambda v: isinstance(v, bool), "True or False"),
+    "replay_buffer_class": (
+        lambda v: v is None or v in REPLAY_BUFFERS,
+        f"None or one of {list(REPLAY_BUFFERS)}",
+    ),
+    "replay_buffer_kwargs": (
+        lambda v: v is None or isinstance(v, dict),
+        "a dict, e.g. dict(n_sampled_goal=4, goal_selection_strategy='future')",
+    ),
+}
+ALGO_CHECKS = {"ppo": PPO_CHECKS, "sac": SAC_CHECKS}
 
 
 def check_hyperparams(
-    hp: dict[str, Any], origin: dict[str, str]
+    hp: dict[str, Any], origin: dict[str, str], algo: str = "ppo"
 ) -> tuple[int, int, dict, Any, dict[str, Any]]:
-    """``(n_envs, n_timesteps, env_kwargs, normalize, ppo_kwargs)``, or a HyperparameterError.
+    """``(n_envs, n_timesteps, env_kwargs, normalize, algo_kwargs)``, or a HyperparameterError.
 
     ``origin[key]`` says where a value came from (``-params n_steps:abc``, the yml file), and
-    every error names it with the value.
+    every error names it with the value. ``algo`` is ``ppo`` or ``sac`` (:data:`ALGO_CHECKS`).
     """
+    checks = ALGO_CHECKS[algo]
 
     def bad(key: str, what: str) -> HyperparameterError:
         return HyperparameterError(f"{origin.get(key, key)}: {key} must be {what}, got {hp[key]!r}")
 
-    unknown = set(hp) - PPO_KEYS - RUN_KEYS
+    unknown = set(hp) - set(checks) - RUN_KEYS
     if unknown:
-        return_keys = ", ".join(sorted(PPO_KEYS | RUN_KEYS))
+        return_keys = ", ".join(sorted(set(checks) | RUN_KEYS))
         key = sorted(unknown)[0]
         raise HyperparameterError(
-            f"{origin.get(key, key)}: unknown hyperparameter(s) {sorted(unknown)}; "
+            f"{origin.get(key, key)}: unknown {algo} hyperparameter(s) {sorted(unknown)}; "
             f"known: {return_keys}"
         )
     for key in RUN_KEYS - {"policy"}:
@@ -147,8 +231,8 @@ def check_hyperparams(
     if not _int(nt, 1):
         raise bad("n_timesteps", "an integer >= 1")
     policy = hp.get("policy", "MlpPolicy")
-    if policy not in PPO_POLICIES:
-        raise bad("policy", f"one of {sorted(PPO_POLICIES)}")
+    if policy not in POLICIES:
+        raise bad("policy", f"one of {sorted(POLICIES)}")
     env_kwargs = hp["env_kwargs"] if hp["env_kwargs"] is not None else {}
     if not isinstance(env_kwargs, dict):
         raise bad("env_kwargs", "a dict of env options")
@@ -159,22 +243,48 @@ def check_hyperparams(
             raise bad("normalize", f"True, False or a dict of {sorted(VEC_NORMALIZE_KEYS)}")
     elif not isinstance(normalize, bool):
         raise bad("normalize", "True, False or a dict of VecNormalize arguments")
-    ppo_kwargs = {}
-    for key, (ok, what) in PPO_CHECKS.items():
+    kwargs = {}
+    for key, (ok, what) in checks.items():
         if key in hp:
+            for k in ("buffer_size", "learning_starts"):  # yml's 1e6 is a float
+                if key == k and isinstance(hp[k], float) and hp[k].is_integer():
+                    hp[k] = int(hp[k])
             if not ok(hp[key]):
                 raise bad(key, what)
-            ppo_kwargs[key] = hp[key]
-    n_steps = ppo_kwargs.get("n_steps", 2048)
-    if n_steps * hp["n_envs"] < 2:
-        raise bad("n_steps", f"such that n_steps * n_envs > 1 (n_envs is {hp['n_envs']})")
-    if ppo_kwargs.get("normalize_advantage", True) and ppo_kwargs.get("batch_size", 64) < 2:
-        raise bad("batch_size", "> 1 when advantages are normalised")
-    for key in ("learning_rate", "clip_range"):
-        v = ppo_kwargs.get(key)
+            kwargs[key] = hp[key]
+    if algo == "ppo":
+        n_steps = kwargs.get("n_steps", 2048)
+        if n_steps * hp["n_envs"] < 2:
+            raise bad("n_steps", f"such that n_steps * n_envs > 1 (n_envs is {hp['n_envs']})")
+        if kwargs.get("normalize_advantage", True) and kwargs.get("batch_size", 64) < 2:
+            raise bad("batch_size", "> 1 when advantages are normalised")
+        schedules: tuple[str, ...] = ("learning_rate", "clip_range")
+    else:
+        _check_replay_buffer(kwargs, bad)
+        schedules = ("learning_rate",)
+        if isinstance(kwargs.get("train_freq"), list):
+            kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    for key in schedules:
+        v = kwargs.get(key)
         if isinstance(v, str):  # rl-zoo3's lin_<x>: from x down to 0 over the run
-            ppo_kwargs[key] = _linear(float(v[4:]))
-    return hp["n_envs"], nt, env_kwargs, normalize, ppo_kwargs
+            kwargs[key] = _linear(float(v[4:]))
+    return hp["n_envs"], nt, env_kwargs, normalize, kwargs
+
+
+def _check_replay_buffer(kwargs: dict, bad: Any) -> None:
+    """SAC's replay buffer options (HerReplayBuffer's keywords; its needs that the file shows)."""
+    her = kwargs.get("replay_buffer_class") == "HerReplayBuffer"
+    rb_kwargs = kwargs.get("replay_buffer_kwargs") or {}
+    if rb_kwargs and not her:
+        raise bad("replay_buffer_kwargs", "empty unless replay_buffer_class is HerReplayBuffer")
+    for key, value in rb_kwargs.items():
+        if key not in HER_CHECKS:
+            raise bad("replay_buffer_kwargs", f"a dict of {sorted(HER_CHECKS)} (not {key!r})")
+        ok, what = HER_CHECKS[key]
+        if not ok(value):
+            raise bad("replay_buffer_kwargs", f"a dict whose {key} is {what}")
+    if her and kwargs.get("optimize_memory_usage"):
+        raise bad("optimize_memory_usage", "False with HerReplayBuffer (SB3 does not support it)")
 
 
 class _linear:
@@ -213,7 +323,13 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawTextHelpFormatter,
     )
     ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v0")
-    ap.add_argument("--algo", default="ppo", choices=["ppo"])
+    ap.add_argument(
+        "--algo",
+        default="ppo",
+        choices=list(ALGO_CHECKS),
+        help="ppo, or sac (with HerReplayBuffer on the goal-conditioned ids: agents/hyperparams/"
+        "sac.yml)",
+    )
     ap.add_argument(
         "-n", "--n-timesteps", type=int_at_least(1), default=None, help="override n_timesteps"
     )
@@ -301,7 +417,86 @@ class Plan:
     n_timesteps: int
     env_kwargs: dict
     normalize: Any
-    ppo_kwargs: dict[str, Any]
+    algo_kwargs: dict[str, Any]
+    info_keys: tuple[str, ...] = ()
+
+
+def _algo_class(algo: str) -> Any:
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def _sb3_kwargs(algo_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The checked hyperparameters as SB3 takes them (the replay buffer's name as its class)."""
+    out = dict(algo_kwargs)
+    if out.get("replay_buffer_class") == "HerReplayBuffer":
+        from stable_baselines3 import HerReplayBuffer
+
+        out["replay_buffer_class"] = HerReplayBuffer
+    return out
+
+
+def check_env_fit(
+    env: Any, env_id: str, policy: str, n_envs: int, algo_kwargs: dict[str, Any]
+) -> str | None:
+    """``None`` if the policy and the replay buffer fit ``env`` (a made env), else the error.
+
+    A Dict observation (the goal-conditioned ids) needs ``MultiInputPolicy`` and a Box one the
+    others. ``HerReplayBuffer`` needs a goal-conditioned env, ``copy_info_dict=True`` if the
+    env's ``compute_reward`` reads ``info`` (tried here with empty infos, as HER would pass), and
+    ``learning_starts`` >= ``n_envs * max_episode_steps``: it cannot sample before an episode
+    has ended, and an episode may run to its time limit.
+    """
+    from gymnasium import spaces
+
+    is_dict = isinstance(env.observation_space, spaces.Dict)
+    if is_dict != (policy == "MultiInputPolicy"):
+        kind = "a Dict" if is_dict else "a Box"
+        want = "MultiInputPolicy" if is_dict else "MlpPolicy"
+        return f"policy {policy} does not fit {env_id}, whose observation is {kind}: use {want}"
+    if algo_kwargs.get("replay_buffer_class") != "HerReplayBuffer":
+        return None
+    goal_keys = {"observation", "achieved_goal", "desired_goal"}
+    compute = getattr(env.unwrapped, "compute_reward", None)
+    if not is_dict or set(env.observation_space.spaces) != goal_keys or compute is None:
+        return (
+            f"replay_buffer_class HerReplayBuffer needs a goal-conditioned env (Dict observation "
+            f"{sorted(goal_keys)} and compute_reward); {env_id} is not one "
+            f"(the goal-conditioned ids: WMRPointToPoseGoal-v0)"
+        )
+    rb = algo_kwargs.get("replay_buffer_kwargs") or {}
+    if not rb.get("copy_info_dict", False):
+        goal = env.observation_space["achieved_goal"].sample()[None]
+        try:
+            compute(goal, goal, [{}])
+        except (KeyError, ValueError, TypeError) as e:
+            return (
+                f"replay_buffer_kwargs: {env_id}'s compute_reward reads info, which "
+                f"HerReplayBuffer passes only with copy_info_dict=True ({e})"
+            )
+    steps = env.spec.max_episode_steps if env.spec is not None else None
+    starts = algo_kwargs.get("learning_starts", 100)
+    if steps is not None and starts < n_envs * steps:
+        return (
+            f"learning_starts must be >= n_envs x max_episode_steps = {n_envs} x {steps} = "
+            f"{n_envs * steps} with HerReplayBuffer (it cannot sample before an episode has "
+            f"ended), got {starts}"
+        )
+    return None
+
+
+def _her_info_keys(env: Any, algo_kwargs: dict[str, Any]) -> tuple[str, ...]:
+    """The per-step ``info`` entries that the native vector env must give HER to copy (with
+    ``copy_info_dict``): those the goal task's ``compute_reward`` reads."""
+    rb = algo_kwargs.get("replay_buffer_kwargs") or {}
+    if algo_kwargs.get("replay_buffer_class") != "HerReplayBuffer" or not rb.get("copy_info_dict"):
+        return ()
+    from wmr_gym.tasks.point_to_pose_goal import GOAL_INFO_KEYS, PointToPoseGoalTask
+
+    if isinstance(getattr(env.unwrapped, "task", None), PointToPoseGoalTask):
+        return GOAL_INFO_KEYS
+    return ()
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -329,31 +524,43 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             ap.error(f"-params takes KEY:VALUE, got {item!r}")
         hp[key], origin[key] = value, f"-params {item}"
     try:
-        n_envs, n_timesteps, env_kwargs, normalize, ppo_kwargs = check_hyperparams(hp, origin)
+        n_envs, n_timesteps, env_kwargs, normalize, algo_kwargs = check_hyperparams(
+            hp, origin, args.algo
+        )
     except HyperparameterError as e:
         ap.error(str(e))
+    if args.algo != "ppo":
+        for flag, used in (
+            ("--bc-transitions", args.bc_transitions > 0),
+            ("--freeze-normalization", args.freeze_normalization),
+        ):
+            if used:
+                ap.error(f"{flag} is for --algo ppo (behaviour cloning warm-starts PPO's actor)")
     hp = {k: parse_literal_or_keep(v) for k, v in hp.items()}
 
     import gymnasium as gym
     import torch
-    from stable_baselines3 import PPO
 
-    from .policy import ModelLoadError, SpaceMismatchError, check_spaces
+    from .policy import ModelLoadError, SpaceMismatchError, check_spaces, load_model
 
     entry = args.env if ":" in args.env else f"wmr_gym:{args.env}"
     try:  # the env options are the env's to check; here only so that they fail early
         probe = gym.make(entry, **env_kwargs)
     except (TypeError, ValueError) as e:
         fail(f"env_kwargs {env_kwargs!r} for {args.env}: {e}")
+    problem = check_env_fit(probe, args.env, hp.get("policy", "MlpPolicy"), n_envs, algo_kwargs)
+    if problem:
+        fail(problem)
+    info_keys = _her_info_keys(probe, algo_kwargs) if args.vec_env == "native" else ()
     resume_stats: NormStats | None = None
     if args.trained_agent:
         path = Path(args.trained_agent)
         if not path.is_file():
             fail(f"--trained-agent {path} does not exist")
         try:
-            loaded = PPO.load(str(path), device=args.device)
+            loaded = load_model(args.algo, path, device=args.device)
         except Exception as e:  # damaged or foreign archives raise nearly anything
-            fail(f"--trained-agent {path} could not be loaded as a PPO model: {e}")
+            fail(f"--trained-agent {path} could not be loaded as a {args.algo.upper()} model: {e}")
         try:
             warning = check_spaces(loaded, probe, str(path), args.env)
         except SpaceMismatchError as e:
@@ -372,12 +579,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 resume_stats = load_stats(stats_path)
             except (StatisticsError, ModelLoadError) as e:
                 fail(f"--trained-agent: {e}")
-            want = tuple(probe.observation_space.shape or ())
-            if resume_stats.obs_mean.shape != want:
-                fail(
-                    f"--trained-agent: statistics {stats_path} are for observations of shape "
-                    f"{resume_stats.obs_mean.shape}, {args.env}'s are {want}"
-                )
+            problem = resume_stats.mismatch(probe.observation_space)
+            if problem:
+                fail(f"--trained-agent: statistics {stats_path} {problem} ({args.env}'s)")
     probe.close()
 
     torch.set_num_threads(1)
@@ -401,7 +605,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     try:
         return _train(
-            Plan(args, argv, hp, n_envs, n_timesteps, env_kwargs, normalize, ppo_kwargs),
+            Plan(
+                args, argv, hp, n_envs, n_timesteps, env_kwargs, normalize, algo_kwargs, info_keys
+            ),
             run,
             started,
             resume_stats,
@@ -421,12 +627,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 def _train(
     plan: Plan, run: Path, started: dict[str, bool], resume_stats: NormStats | None
 ) -> dict[str, Any]:
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
     args, argv, hp, n_envs = plan.args, plan.argv, plan.hp, plan.n_envs
-    env_kwargs, normalize, ppo_kwargs = plan.env_kwargs, plan.normalize, plan.ppo_kwargs
+    env_kwargs, normalize, algo_kwargs = plan.env_kwargs, plan.normalize, plan.algo_kwargs
+    algo_cls = _algo_class(args.algo)
 
     (run / "config.yml").write_text(yaml.safe_dump(_plain(hp), sort_keys=True))
     (run / "args.yml").write_text(yaml.safe_dump(vars(args), sort_keys=True))
@@ -443,7 +649,9 @@ def _train(
         + "\n"
     )
 
-    venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, kind=args.vec_env)
+    venv = make_vec_env(
+        args.env, n_envs, args.seed, env_kwargs, kind=args.vec_env, info_keys=plan.info_keys
+    )
     # the same wrapper chain as the training env (SB3 syncs the statistics along it)
     eval_kind = "native" if args.vec_env == "native" else "dummy"
     # several robots at once for the evaluation episodes (SB3 spreads the episodes over them)
@@ -453,6 +661,7 @@ def _train(
         norm = normalize if isinstance(normalize, dict) else {}
         if resume_stats is not None:
             venv = resume_stats.to_vecnormalize(venv)
+            norm = {**norm, "norm_obs_keys": resume_stats.keys}
         else:
             venv = VecNormalize(venv, **norm)
         eval_env = VecNormalize(
@@ -463,21 +672,25 @@ def _train(
         )
 
     if args.trained_agent:
-        model = PPO.load(
+        model = algo_cls.load(
             str(args.trained_agent),
             env=venv,
             device=args.device,
             tensorboard_log=str(run / "tb"),
         )
+        if args.algo == "sac":  # the replay buffer is not saved: refill it before updating
+            model.learning_starts = model.num_timesteps + int(
+                algo_kwargs.get("learning_starts", 100)
+            )
     else:
-        model = PPO(
+        model = algo_cls(
             hp.get("policy", "MlpPolicy"),
             venv,
             seed=args.seed,
             device=args.device,
             tensorboard_log=str(run / "tb"),
             verbose=0,
-            **ppo_kwargs,
+            **_sb3_kwargs(algo_kwargs),
         )
 
     bc_info: dict[str, Any] = {}
@@ -591,7 +804,7 @@ def _train(
             callback=CallbackList(callbacks),
             progress_bar=not args.no_progress,
             reset_num_timesteps=not args.trained_agent,
-            tb_log_name="PPO",
+            tb_log_name=args.algo.upper(),
         )
     except KeyboardInterrupt:
         interrupted = True

@@ -13,7 +13,10 @@ seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
   (:class:`wmr_gym.controllers.TimeOptimalPointToPose`); ``kanayama`` - the second classical
   tracker (point to pose only);
 * ``ppo`` - the shipped pretrained PPO policy for the env (``agents/pretrained``);
-* ``sb3:PATH`` - any saved SB3 PPO model (its ``vecnormalize.pkl`` is found beside it);
+* ``sb3:PATH`` - any saved SB3 PPO or SAC model (its statistics are found beside it); a
+  goal-conditioned one (SAC + HER trained on ``WMRPointToPoseGoal-v0``) runs on
+  ``WMRPointToPose-v0``'s seeded episodes, which the goal id draws alike, from the flat
+  observation (:class:`agents.policy.GoalPolicyOnFlatEnv`), judged as every controller there;
 * ``module:Class`` - your own controller class with a ``predict(obs, state=None,
   episode_start=None, deterministic=True) -> (action, state)`` method, built as
   ``Class.from_env(env)`` if it has that, else ``Class()``.
@@ -114,8 +117,8 @@ def build_controller(spec: str, env) -> Any | None:
         from agents.policy import ModelLoadError, load_policy
 
         path = PRETRAINED / f"{env_id}.zip" if spec == "ppo" else Path(spec[4:])
-        try:
-            return load_policy(path)
+        try:  # with the env: a goal-conditioned model runs on the flat env of its task
+            return load_policy(path, env=env)
         except ModelLoadError as e:
             raise ControllerError(f"controller {spec!r}: {e}") from None
     if ":" in spec:

@@ -86,10 +86,22 @@ def test_save_load_round_trip_acts_like_the_model(trained):
     vn = pol.stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v0")]))
     assert not np.allclose(vn.normalize_obs(obs), obs)  # it does change the observation
     np.testing.assert_array_equal(pol._normalize(obs), vn.normalize_obs(obs).astype(np.float32))
-    a1, _ = pol.predict(obs)
-    a2, _ = pol.model.predict(vn.normalize_obs(obs), deterministic=True)
-    np.testing.assert_array_equal(a1, a2)
-    assert env.action_space.contains(np.clip(a1, -1, 1).astype(np.float32))
+    # a whole episode: the loaded policy on the raw env acts, step for step, as SB3's own
+    # path (the model behind VecNormalize with the saved statistics, not updating them)
+    vn.training = False  # (a training VecNormalize would update its statistics on reset)
+    vn.seed(4)
+    wrapped = vn.reset()
+    obs, _ = env.reset(seed=4)
+    for step in range(120):
+        a_ours, _ = pol.predict(obs)
+        a_sb3, _ = pol.model.predict(wrapped, deterministic=True)
+        np.testing.assert_array_equal(a_ours, a_sb3[0], err_msg=f"step {step}")
+        obs, _, term, trunc, _ = env.step(a_ours)
+        wrapped, _, done, _ = vn.step(a_sb3)
+        assert bool(done[0]) == (term or trunc)
+        if done[0]:
+            break
+        np.testing.assert_array_equal(vn.get_original_obs()[0], obs)
 
 
 def test_resume_continues_the_timestep_count(trained):
@@ -388,3 +400,180 @@ def test_space_check_refuses_other_shapes_and_actions_and_warns_on_bounds_only()
     )
     with pytest.raises(SpaceMismatchError, match="float64"):
         check_spaces(model(as_float64, act), env, "m.zip", "WMRPointToPose-v0")
+
+
+# --- SAC (+ HER on the goal-conditioned id) through agents.train ------------------------------
+GOAL_ID = "WMRPointToPoseGoal-v0"
+
+
+def _train_sac(tmp_path, env_id, *params):
+    """A short SAC run of agents.train, in process (a few hundred steps, small networks)."""
+    from agents.train import main
+
+    return main(
+        [
+            "--env",
+            env_id,
+            "--algo",
+            "sac",
+            "--n-envs",
+            "2",
+            "-n",
+            "300",
+            "--log-folder",
+            str(tmp_path),
+            "--eval-freq",
+            "300",
+            "--eval-episodes",
+            "2",
+            "--save-freq",
+            "200",
+            "--no-progress",
+            "-params",
+            "batch_size:32",
+            "buffer_size:2000",
+            "gradient_steps:1",
+            "policy_kwargs:dict(net_arch=[32, 32])",
+            *params,
+        ]
+    )
+
+
+def test_sac_with_her_runs_on_the_goal_id_through_train(tmp_path, capsys):
+    import zipfile
+
+    from stable_baselines3 import HerReplayBuffer
+
+    from agents.normalization import FORMAT_DICT, load_npz
+    from agents.policy import SB3Policy
+
+    summary = _train_sac(
+        tmp_path,
+        GOAL_ID,
+        "learning_starts:100",
+        "env_kwargs:{'reward_type': 'sparse', 'max_episode_steps': 50}",
+    )
+    assert summary["num_timesteps"] == 300 and not summary["interrupted"]
+    assert "timesteps/s" in capsys.readouterr().out
+    run = Path(summary["run_dir"])
+    assert (run / "best_model.zip").is_file() and list(run.glob("checkpoints/model_*_steps.zip"))
+    data = json.loads(zipfile.ZipFile(run / f"{GOAL_ID}.zip").read("data"))
+    assert data["replay_buffer_class"]["__module__"] == HerReplayBuffer.__module__
+    # per-key statistics of the Dict observation, plain arrays
+    with np.load(run / GOAL_ID / "vecnormalize.npz", allow_pickle=False) as d:
+        assert str(d["format"]) == FORMAT_DICT
+    stats = load_npz(run / GOAL_ID / "vecnormalize.npz")
+    assert stats.keys == ["achieved_goal", "desired_goal", "observation"]
+    assert all(stats.obs_count[k] > 300 for k in stats.keys)  # every step of every robot
+    pol = load_policy(run / f"{GOAL_ID}.zip", env=GOAL_ID)
+    assert isinstance(pol, SB3Policy) and pol.stats.keys == stats.keys
+    from wmr_gym.evaluation import run_episode
+
+    rec = run_episode(gym.make(GOAL_ID, max_episode_steps=20), pol, seed=3)
+    assert rec.steps == 20  # the goal policy runs in the evaluation loop
+
+
+def test_sac_on_a_flat_id_through_train(tmp_path):
+    summary = _train_sac(tmp_path, "WMRPointToPose-v0", "learning_starts:50")
+    assert summary["num_timesteps"] == 300
+    pol = load_policy(Path(summary["model"]), env="WMRPointToPose-v0")
+    obs, _ = gym.make("WMRPointToPose-v0").reset(seed=0)
+    assert pol.predict(obs)[0].shape == (2,)
+
+
+@pytest.mark.parametrize(
+    "env_id, params, message",
+    [
+        (
+            GOAL_ID,
+            ["replay_buffer_kwargs:dict(copy_info_dict=False)"],
+            "compute_reward reads info.*copy_info_dict=True",
+        ),
+        (GOAL_ID, ["learning_starts:1000"], r"learning_starts must be >= .* = 1200.*got 1000"),
+        (
+            "WMRPointToPose-v0",
+            ["replay_buffer_class:HerReplayBuffer", "learning_starts:5000"],
+            "HerReplayBuffer needs a goal-conditioned env",
+        ),
+        ("WMRPointToPose-v0", ["policy:MultiInputPolicy"], "use MlpPolicy"),
+        (GOAL_ID, ["tau:0"], r"tau must be a number in \(0, 1\], got 0"),
+        (GOAL_ID, ["replay_buffer_kwargs:dict(n_sampled_goal=0)"], "n_sampled_goal is an integer"),
+    ],
+)
+def test_sac_and_her_misconfigurations_are_named_before_training(
+    tmp_path, capsys, env_id, params, message
+):
+    import re
+
+    from agents.train import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(
+            ["--env", env_id, "--algo", "sac", "--n-envs", "2", "--log-folder", str(tmp_path)]
+            + ["-params", "env_kwargs:{'max_episode_steps': 600}", *params]
+        )
+    assert exc.value.code == 2
+    assert re.search(message, capsys.readouterr().err), message
+    assert not (tmp_path / "sac").exists()  # nothing written
+
+
+def test_dict_statistics_round_trip_and_normalise_as_vecnormalize(tmp_path):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.normalization import StatisticsError, load_npz, save_npz
+
+    vn = VecNormalize(
+        DummyVecEnv([lambda: gym.make(GOAL_ID)]), norm_obs_keys=["observation", "desired_goal"]
+    )
+    vn.seed(0)
+    vn.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        vn.step(rng.uniform(-1, 1, (1, 2)))
+    raw = vn.get_original_obs()
+    from agents.normalization import NormStats
+
+    path = save_npz(NormStats.from_vecnormalize(vn), tmp_path / "s.npz")
+    stats = load_npz(path)
+    assert stats.keys == ["observation", "desired_goal"]
+    ours, sb3 = stats.normalize(raw), vn.normalize_obs(raw)
+    for k in raw:
+        np.testing.assert_array_equal(ours[k], sb3[k])
+    np.testing.assert_array_equal(ours["achieved_goal"], raw["achieved_goal"])  # not normalised
+    assert not np.allclose(ours["observation"], raw["observation"])
+    again = stats.to_vecnormalize(DummyVecEnv([lambda: gym.make(GOAL_ID)]), training=False)
+    for k in stats.keys:
+        np.testing.assert_array_equal(again.normalize_obs(raw)[k], sb3[k])
+    with pytest.raises(StatisticsError, match="per key of a dict observation"):
+        stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v0")]))
+
+
+def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
+    """The adapter's observation, built from the flat env's, is the goal env's own on the same
+    seeded episode under the same actions (the desired heading's cos/sin up to float32)."""
+    from types import SimpleNamespace
+
+    from agents.policy import GoalPolicyOnFlatEnv, goal_counterpart
+    from wmr_gym.tasks.point_to_pose_goal import PointToPoseGoalTask
+
+    flat, goal = gym.make("WMRPointToPose-v0"), gym.make(GOAL_ID)
+    assert goal_counterpart(flat) == (GOAL_ID, PointToPoseGoalTask)
+    assert goal_counterpart(goal) is None and goal_counterpart(gym.make("WMRWallFollow-v0")) is None
+    inner = SimpleNamespace(stats=None, path="m.zip", model=None)
+    adapter = GoalPolicyOnFlatEnv(
+        inner, flat.unwrapped.observation_layout, PointToPoseGoalTask, GOAL_ID
+    )
+    rng = np.random.default_rng(1)
+    for seed in (0, 5):
+        of, _ = flat.reset(seed=seed)
+        og, _ = goal.reset(seed=seed)
+        for _ in range(60):
+            conv = adapter.goal_observation(of)
+            np.testing.assert_array_equal(conv["observation"], og["observation"])
+            np.testing.assert_array_equal(conv["achieved_goal"], og["achieved_goal"])
+            np.testing.assert_allclose(conv["desired_goal"], og["desired_goal"], atol=1e-6)
+            a = rng.uniform(-0.3, 0.3, 2).astype(np.float32)
+            of, _, t1, _, _ = flat.step(a)
+            og, _, t2, _, _ = goal.step(a)
+            if t1 or t2:
+                break

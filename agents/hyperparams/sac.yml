@@ -1,34 +1,78 @@
 # SAC hyperparameters, keyed by env id, in rl-zoo3's format (its own goal envs, e.g.
-# FetchReach-v1 in rl-zoo3's sac.yml, are configured the same way); rl-zoo3 reads this file:
+# FetchReach-v1 in rl-zoo3's sac.yml, are configured the same way); agents.train reads it
+# (python -m agents.train --algo sac --env ID) and so does rl-zoo3:
 #   python -m rl_zoo3.train --algo sac --env WMRPointToPoseGoal-v0 --gym-packages wmr_gym \
 #       -conf agents/hyperparams/sac.yml
-# Not tuned yet: no run of these has been made (the issue's SAC + HER run is to come).
 #
-# WMRPointToPoseGoal-v0 (Dict observation; sparse reward 0 on success, else -1 per step):
+# WMRPointToPoseGoal-v0 (Dict observation), SAC + HER. Sized for CPU throughput (see
+# agents/README.md for the run made with it and what it reached):
 # * HER relabels with the env's compute_reward, which needs the stop condition (|v|, |w|) and
 #   the contact from each stored transition's info: copy_info_dict=True is required (without it
-#   SB3 passes empty dicts, an error). Over the native vector env (wmr_gym.sb3) also pass
-#   info_keys=wmr_gym.tasks.point_to_pose_goal.GOAL_INFO_KEYS, which keeps those dicts to 3
-#   entries (a full single-env info costs ~35 us per relabelled sample to deep-copy).
-# * normalize the observations only: relabelled rewards come unscaled from compute_reward.
-# * learning_starts must pass the end of the first episodes (600 steps each, per sub-env):
-#   SB3's HER cannot sample before one episode is complete.
+#   SB3 passes empty dicts, an error; agents.train refuses such a file). Over the native vector
+#   env agents.train passes info_keys=wmr_gym.tasks.point_to_pose_goal.GOAL_INFO_KEYS, which
+#   keeps those dicts to 3 entries (a full single-env info costs ~35 us per relabelled sample
+#   to deep-copy); with rl-zoo3 (SB3's vector envs of single envs) the infos are complete.
+# * Observations normalised per key (VecNormalize over the Dict); SB3 stores the raw
+#   observations, HER relabels raw goals and normalises when it samples. Rewards unscaled.
+# * learning_starts must pass the end of the first episodes (max_episode_steps per sub-env):
+#   SB3's HER cannot sample before one episode is complete. Training episodes are cut at 300
+#   steps (15 s; the baseline needs ~7 s): more, shorter episodes per update; evaluation uses
+#   the id's 600.
+# * 16 robots per vector step (cheap on the native vector env) and 2 gradient steps per vector
+#   step: gradient steps are the CPU's cost (~20-40 ms each on one core here); buffer_size
+#   bounds HER's per-sample scan of the buffer.
 # * gamma 0.99: the baseline needs ~140 control steps (7 s) to reach and stop at a goal.
 WMRPointToPoseGoal-v0:
-  n_envs: 4
-  n_timesteps: !!float 5e5
+  n_envs: 16
+  n_timesteps: !!float 6e5
   policy: 'MultiInputPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
-  buffer_size: 1000000
+  buffer_size: 600000
   batch_size: 256
   learning_rate: !!float 1e-3
   gamma: 0.99
   tau: 0.05
   ent_coef: 'auto'
   train_freq: 1
-  gradient_steps: 1
-  learning_starts: 5000
+  gradient_steps: 2
+  learning_starts: 4800
   replay_buffer_class: HerReplayBuffer
   replay_buffer_kwargs: "dict(goal_selection_strategy='future', n_sampled_goal=4, copy_info_dict=True)"
-  policy_kwargs: "dict(net_arch=[256, 256, 256])"
-  env_kwargs: {reward_type: 'sparse'}
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  env_kwargs: {reward_type: 'dense', max_episode_steps: 300}
+
+# The flat ids (Box observations; the tasks' own shaped rewards), plain SAC, untuned: no run
+# of these has been made. They are here so that SAC runs on both envs (agents.train --algo sac).
+WMRPointToPose-v0:
+  n_envs: 16
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  buffer_size: 1000000
+  batch_size: 256
+  learning_rate: !!float 3e-4
+  gamma: 0.99
+  tau: 0.005
+  ent_coef: 'auto'
+  train_freq: 1
+  gradient_steps: 2
+  learning_starts: 10000
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  env_kwargs: {}
+
+WMRWallFollow-v0:
+  n_envs: 16
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  buffer_size: 1000000
+  batch_size: 256
+  learning_rate: !!float 3e-4
+  gamma: 0.99
+  tau: 0.005
+  ent_coef: 'auto'
+  train_freq: 1
+  gradient_steps: 2
+  learning_starts: 10000
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  env_kwargs: {}
