@@ -439,7 +439,24 @@ def _train_sac(tmp_path, env_id, *params):
     )
 
 
-def test_sac_with_her_runs_on_the_goal_id_through_train(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def goal_run(tmp_path_factory):
+    """SAC + HER for 300 steps on the goal id through agents.train (its summary, its stdout)."""
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        summary = _train_sac(
+            tmp_path_factory.mktemp("sac"),
+            GOAL_ID,
+            "learning_starts:100",
+            "env_kwargs:{'reward_type': 'sparse', 'max_episode_steps': 50}",
+        )
+    return summary, out.getvalue()
+
+
+def test_sac_with_her_runs_on_the_goal_id_through_train(goal_run):
     import zipfile
 
     from stable_baselines3 import HerReplayBuffer
@@ -447,14 +464,9 @@ def test_sac_with_her_runs_on_the_goal_id_through_train(tmp_path, capsys):
     from agents.normalization import FORMAT_DICT, load_npz
     from agents.policy import SB3Policy
 
-    summary = _train_sac(
-        tmp_path,
-        GOAL_ID,
-        "learning_starts:100",
-        "env_kwargs:{'reward_type': 'sparse', 'max_episode_steps': 50}",
-    )
+    summary, stdout = goal_run
     assert summary["num_timesteps"] == 300 and not summary["interrupted"]
-    assert "timesteps/s" in capsys.readouterr().out
+    assert "timesteps/s" in stdout and summary["timesteps_per_s"] > 0
     run = Path(summary["run_dir"])
     assert (run / "best_model.zip").is_file() and list(run.glob("checkpoints/model_*_steps.zip"))
     data = json.loads(zipfile.ZipFile(run / f"{GOAL_ID}.zip").read("data"))
@@ -577,3 +589,47 @@ def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
             og, _, t2, _, _ = goal.step(a)
             if t1 or t2:
                 break
+
+
+def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run, tmp_path):
+    """``wmr-gym benchmark --controller sb3:GOAL_MODEL`` on the flat id: the same seeded
+    episodes as the baseline, and the goal policy drives them (its episodes are its own)."""
+    from benchmarks.compare import main as compare
+
+    model = goal_run[0]["model"]
+    rows = compare(
+        [
+            "--env",
+            "WMRPointToPose-v0",
+            "--controller",
+            "baseline",
+            "--controller",
+            f"sb3:{model}",
+            "--episodes",
+            "2",
+            "--seed",
+            "5",
+            "--out",
+            str(tmp_path),
+            "--no-plots",
+            "--no-progress",
+        ]
+    )
+    assert [r["controller"] for r in rows] == ["baseline", f"sb3:{model}"]
+    episodes = json.loads((tmp_path / "episodes.json").read_text())
+    by = {}
+    for e in episodes:
+        by.setdefault(e["controller"], []).append(e)
+    assert [e["seed"] for e in by["baseline"]] == [e["seed"] for e in by[f"sb3:{model}"]] == [5, 6]
+    # the untrained goal policy does not drive as the baseline does (it acts, on its own)
+    assert [e["steps"] for e in by[f"sb3:{model}"]] != [e["steps"] for e in by["baseline"]]
+    # on the wall-following env the goal policy does not fit: a named error before any episode
+    proc = subprocess.run(
+        [sys.executable, "-m", "benchmarks.compare", "--env", "WMRWallFollow-v0"]
+        + ["--controller", f"sb3:{model}", "--episodes", "1", "--out", str(tmp_path / "x")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 2 and "does not fit env WMRWallFollow-v0" in proc.stderr
