@@ -1,5 +1,6 @@
 """Learning curves of ``agents.train`` runs: evaluation success rate against timesteps and
-against wall-clock time, one line per run.
+against wall-clock time, and the evaluation's mean reward per step (each run's own reward, so
+comparable only between runs of one reward), one line per run.
 
     python -m agents.plot_curves RUN_DIR[=LABEL] ... [--out docs/learning_curves.png]
         [--data docs/learning_curves.json]
@@ -54,6 +55,7 @@ def read_run(run: Path, label: str | None = None) -> dict[str, Any]:
         if "successes" not in d.files:
             fail(f"run {run}: {path} has no successes (the env reports no is_success)")
         steps, succ = d["timesteps"].astype(int), d["successes"].astype(float)
+        per_step = d["results"].sum(axis=1) / np.maximum(d["ep_lengths"].sum(axis=1), 1)
     summary_path = run / "train_summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
     command = (run / "command.txt").read_text().strip() if (run / "command.txt").is_file() else ""
@@ -66,6 +68,7 @@ def read_run(run: Path, label: str | None = None) -> dict[str, Any]:
         "wall_time_s": summary.get("wall_time_s"),
         "timesteps": steps.tolist(),
         "success_rate": succ.mean(axis=1).tolist(),
+        "reward_per_step": per_step.tolist(),
         "episodes_per_evaluation": int(succ.shape[1]),
         "wall_min": _wall_minutes(run, len(steps)),
     }
@@ -77,32 +80,35 @@ def plot(curves: list[dict[str, Any]], out: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(14, 4.8))
     for c in curves:
         n = c["episodes_per_evaluation"]
         label = f"{c['label']} ({n} episodes per evaluation)"
-        (line,) = ax1.plot(
-            np.array(c["timesteps"]) / 1e3, 100 * np.array(c["success_rate"]), "o-", ms=3
-        )
-        line.set_label(label)
+        success = 100 * np.array(c["success_rate"])
+        (line,) = ax1.plot(np.array(c["timesteps"]) / 1e3, success, "o-", ms=3, label=label)
         if c["wall_min"] is not None:
-            ax2.plot(
-                c["wall_min"],
-                100 * np.array(c["success_rate"]),
-                "o-",
-                ms=3,
-                color=line.get_color(),
-                label=label,
-            )
+            ax2.plot(c["wall_min"], success, "o-", ms=3, color=line.get_color())
+        ax3.plot(
+            np.array(c["timesteps"]) / 1e3,
+            c["reward_per_step"],
+            "o-",
+            ms=3,
+            color=line.get_color(),
+        )
     ax1.set_xlabel("environment timesteps (thousands)")
-    ax2.set_xlabel("wall-clock time since the run's start (min)")
+    ax2.set_xlabel("wall-clock time since the run's start (min, log scale)")
+    ax2.set_xscale("log")
+    ax3.set_xlabel("environment timesteps (thousands)")
     ax1.set_ylabel("evaluation success rate (%)")
+    ax2.set_ylabel("evaluation success rate (%)")
+    ax3.set_ylabel("evaluation mean reward per step\n(each run's own reward, -)")
     for ax in (ax1, ax2):
         ax.set_ylim(-3, 103)
+    for ax in (ax1, ax2, ax3):
         ax.grid(alpha=0.3)
-    ax1.legend(fontsize=7, loc="upper left")
+    fig.legend(loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 0.95))
     fig.savefig(out, dpi=120)
     plt.close(fig)
 

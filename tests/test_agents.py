@@ -633,3 +633,21 @@ def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run,
         timeout=300,
     )
     assert proc.returncode == 2 and "does not fit env WMRWallFollow-v0" in proc.stderr
+
+
+def test_learning_curve_script_plots_a_runs_evaluations(goal_run, tmp_path):
+    from agents.plot_curves import main as plot_curves
+
+    run = Path(goal_run[0]["run_dir"])
+    out, data = tmp_path / "c.png", tmp_path / "c.json"
+    curves = plot_curves([f"{run}=SAC", "--out", str(out), "--data", str(data)])
+    with np.load(run / "eval" / "evaluations.npz") as d:
+        want = d["successes"].mean(axis=1).tolist()
+        steps = d["timesteps"].tolist()
+    assert curves[0]["success_rate"] == want and curves[0]["timesteps"] == steps == [300]
+    assert curves[0]["label"] == "SAC" and curves[0]["env"] == GOAL_ID
+    assert json.loads(data.read_text())["curves"] == json.loads(json.dumps(curves))
+    assert out.stat().st_size > 0
+    again = tmp_path / "d.png"
+    plot_curves(["--from-data", str(data), "--out", str(again)])
+    assert again.stat().st_size > 0

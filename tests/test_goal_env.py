@@ -395,7 +395,8 @@ def test_sac_hyperparameters_build_sac_with_her_as_rl_zoo3_would():
         hp[key] = eval(hp[key], {"HerReplayBuffer": HerReplayBuffer})
     assert hp["replay_buffer_class"] is HerReplayBuffer
     assert hp["replay_buffer_kwargs"]["copy_info_dict"] is True
-    assert hp["learning_starts"] >= 600 * n_envs  # one full episode per sub-env first
+    steps = env_kwargs.get("max_episode_steps", 600)  # (the entry may train on shorter ones)
+    assert hp["learning_starts"] >= steps * n_envs  # one full episode per sub-env first
     hp["buffer_size"] = 10_000  # (the file's 1e6 would allocate a million info dicts)
     env = make_vec_env(GOAL_ID, n_envs=n_envs, seed=0, env_kwargs=env_kwargs)
     model = SAC(env=env, device="cpu", **hp)

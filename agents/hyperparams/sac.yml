@@ -4,8 +4,9 @@
 #   python -m rl_zoo3.train --algo sac --env WMRPointToPoseGoal-v0 --gym-packages wmr_gym \
 #       -conf agents/hyperparams/sac.yml
 #
-# WMRPointToPoseGoal-v0 (Dict observation), SAC + HER. Sized for CPU throughput (see
-# agents/README.md for the run made with it and what it reached):
+# WMRPointToPoseGoal-v0 (Dict observation), SAC + HER. Sized for CPU throughput. One run of
+# this entry (dense reward, stopped at 187k timesteps, 38 min) reached 0% success on 100
+# held-out seeds; a sparse-reward run was screened for 21k timesteps: agents/README.md.
 # * HER relabels with the env's compute_reward, which needs the stop condition (|v|, |w|) and
 #   the contact from each stored transition's info: copy_info_dict=True is required (without it
 #   SB3 passes empty dicts, an error; agents.train refuses such a file). Over the native vector
