@@ -259,6 +259,8 @@ class _ScriptedWallEnv:
             "heading_error_rad": 0.0,
             "motor_torque": np.zeros(2),
             "saturated": np.zeros(2, bool),
+            "traction_exceeds_friction": False,
+            "castor_lifted": False,
             "collision": k == self.collide_at,
             "is_success": False,
             "energy_j": 0.0,
