@@ -18,8 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 EXPERTS = {
-    "WMRWallFollow-v0": "ThesisWallFollow",
-    "WMRPointToPose-v0": "PolarPointToPose",
+    "WMRWallFollow-v1": "ThesisWallFollow",
+    "WMRPointToPose-v1": "PolarPointToPose",
 }
 
 

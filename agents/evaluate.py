@@ -8,8 +8,8 @@ SB3 and rl-zoo3 write (``agents.normalization``); missing or unreadable statisti
 whose observation or action space is not the env's, or a non-wmr_gym env are errors (exit 2)
 before any episode runs, and so is an output path that cannot be written. PPO and SAC models
 are read alike (which one, from the file). A goal-conditioned model (SAC + HER on
-``WMRPointToPoseGoal-v0``: Dict observations, per-key statistics) is evaluated on the goal id
-(its own success: the dead-reckoned pose, stopped) or on ``WMRPointToPose-v0`` (the flat env's
+``WMRPointToPoseGoal-v1``: Dict observations, per-key statistics) is evaluated on the goal id
+(its own success: the dead-reckoned pose, stopped) or on ``WMRPointToPose-v1`` (the flat env's
 success on the true pose, the same seeded episodes: :class:`agents.policy.GoalPolicyOnFlatEnv`).
 Episode i is reset with seed ``seed + i``. Prints the success rate, time to goal, tracking
 error, peak torque and the rest of :func:`wmr_gym.evaluation.summarize`; ``--json`` writes the
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         formatter_class=argparse.RawTextHelpFormatter,
     )
     ap.add_argument("path", help="model .zip")
-    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRPointToPose-v0")
+    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRPointToPose-v1")
     ap.add_argument("--episodes", type=int_at_least(1), default=100)
     ap.add_argument("--seed", type=int_at_least(0), default=0, help="first episode's seed")
     ap.add_argument("--json", default=None, help="write the summary and every episode here")

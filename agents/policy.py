@@ -52,8 +52,8 @@ class SB3Policy:
 
 
 class GoalPolicyOnFlatEnv:
-    """A goal-conditioned policy (trained on a goal id, e.g. ``WMRPointToPoseGoal-v0``) acting in
-    the flat env of the same task (``WMRPointToPose-v0``): the two draw the same episode for the
+    """A goal-conditioned policy (trained on a goal id, e.g. ``WMRPointToPoseGoal-v1``) acting in
+    the flat env of the same task (``WMRPointToPose-v1``): the two draw the same episode for the
     same seed, so the policy runs on the flat env's seeded episodes, judged by the flat env's
     success, contact and metrics, beside the flat env's controllers (``wmr-gym benchmark``).
 

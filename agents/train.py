@@ -1,8 +1,8 @@
 """Train a PPO or SAC agent on a wmr_gym env (rl-zoo3 conventions, our own thin script).
 
-    python -m agents.train --env WMRWallFollow-v0 --algo ppo [--n-timesteps N] [--seed S]
+    python -m agents.train --env WMRWallFollow-v1 --algo ppo [--n-timesteps N] [--seed S]
         [--log-folder logs] [--vec-env native|dummy|subproc] [--trained-agent PATH]
-    python -m agents.train --env WMRPointToPoseGoal-v0 --algo sac   # SAC + HER
+    python -m agents.train --env WMRPointToPoseGoal-v1 --algo sac   # SAC + HER
 
 SAC on the goal-conditioned id uses SB3's ``HerReplayBuffer`` (``replay_buffer_class`` and
 ``replay_buffer_kwargs`` in ``agents/hyperparams/sac.yml``, rl-zoo3's format) with the
@@ -322,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawTextHelpFormatter,
     )
-    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v0")
+    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v1")
     ap.add_argument(
         "--algo",
         default="ppo",
@@ -463,7 +463,7 @@ def check_env_fit(
         return (
             f"replay_buffer_class HerReplayBuffer needs a goal-conditioned env (Dict observation "
             f"{sorted(goal_keys)} and compute_reward); {env_id} is not one "
-            f"(the goal-conditioned ids: WMRPointToPoseGoal-v0)"
+            f"(the goal-conditioned ids: WMRPointToPoseGoal-v1)"
         )
     rb = algo_kwargs.get("replay_buffer_kwargs") or {}
     if not rb.get("copy_info_dict", False):

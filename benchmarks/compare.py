@@ -1,7 +1,7 @@
 """Compare controllers with the thesis's baseline on the same seeded episodes.
 
     python -m benchmarks.compare [--episodes 20] [--out results/compare] [--seed 0]
-        [--env WMRWallFollow-v0 --env WMRPointToPose-v0] [--controller SPEC ...]
+        [--env WMRWallFollow-v1 --env WMRPointToPose-v1] [--controller SPEC ...]
 
 (also ``wmr-gym benchmark ...``). Every controller runs on every env over the same suite of
 seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
@@ -14,8 +14,8 @@ seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
   tracker (point to pose only);
 * ``ppo`` - the shipped pretrained PPO policy for the env (``agents/pretrained``);
 * ``sb3:PATH`` - any saved SB3 PPO or SAC model (its statistics are found beside it); a
-  goal-conditioned one (SAC + HER trained on ``WMRPointToPoseGoal-v0``) runs on
-  ``WMRPointToPose-v0``'s seeded episodes, which the goal id draws alike, from the flat
+  goal-conditioned one (SAC + HER trained on ``WMRPointToPoseGoal-v1``) runs on
+  ``WMRPointToPose-v1``'s seeded episodes, which the goal id draws alike, from the flat
   observation (:class:`agents.policy.GoalPolicyOnFlatEnv`), judged as every controller there;
 * ``module:Class`` - your own controller class with a ``predict(obs, state=None,
   episode_start=None, deterministic=True) -> (action, state)`` method, built as
@@ -393,7 +393,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
             if not fits or (misfits and args.envs):
                 ap.error(
                     f"--controller {spec!r} applies to point to pose only, not to "
-                    f"{', '.join(misfits)}; use --env WMRPointToPose-v0"
+                    f"{', '.join(misfits)}; use --env WMRPointToPose-v1"
                 )
             for e in misfits:
                 print(

@@ -4,7 +4,7 @@
         [--episodes 10] [--json docs/compare/margin_sweep.json]
 
 For each margin, :class:`~wmr_gym.controllers.TimeOptimalPointToPose` runs on
-``WMRPointToPose-v0`` over held-out seeds (default 1000.., not the benchmark's 0..19), on the
+``WMRPointToPose-v1`` over held-out seeds (default 1000.., not the benchmark's 0..19), on the
 nominal env and with domain randomisation (mass, inertia, friction, wheel radii: the plant
 differs from the model the plan was made with, which is what the margin is for). Per margin
 and condition it prints the success rate, the *strict* success rate (success with a final error
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     rows = []
     for cond, kwargs in CONDITIONS.items():
-        env = gym.make("WMRPointToPose-v0", **kwargs)
+        env = gym.make("WMRPointToPose-v1", **kwargs)
         bounds = {}
         for s in seeds:
             _, info = env.reset(seed=s)

@@ -110,7 +110,7 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
     params = THESIS_PARAMS.replace(load_mass_kg=load)
     case = "thesis" if load == 0 else "thesis_load"
     env = gym.make(
-        "WMRPointToPose-v0",
+        "WMRPointToPose-v1",
         sensor_noise=1.0 if realistic else 0.0,
         domain_randomization=realistic,
         position_tolerance_m=1e-3,
@@ -160,7 +160,7 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
 
 
 def run_wall_follow(case: str, noise: float):
-    env = gym.make("WMRWallFollow-v0", sensor_noise=noise, max_episode_steps=800)
+    env = gym.make("WMRWallFollow-v1", sensor_noise=noise, max_episode_steps=800)
     ctrl = ThesisWallFollow.from_env(env)
     obs, info = env.reset(seed=0, options={"case": case})
     state, d, h, poses = None, [], [], [info["pose"]]

@@ -23,7 +23,7 @@ def _train(tmp_path, *extra, timeout=300):
         "-m",
         "agents.train",
         "--env",
-        "WMRPointToPose-v0",
+        "WMRPointToPose-v1",
         "--n-envs",
         "2",
         "-n",
@@ -57,8 +57,8 @@ def test_training_smoke_writes_a_complete_run(trained):
         "config.yml",
         "args.yml",
         "command.txt",
-        "WMRPointToPose-v0.zip",
-        "WMRPointToPose-v0/vecnormalize.npz",
+        "WMRPointToPose-v1.zip",
+        "WMRPointToPose-v1/vecnormalize.npz",
         "best_model.zip",
         "best_model.vecnormalize.npz",
         "train_summary.json",
@@ -75,15 +75,15 @@ def test_training_smoke_writes_a_complete_run(trained):
 
 def test_save_load_round_trip_acts_like_the_model(trained):
     tmp, _ = trained
-    path = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v0.zip"
-    pol = load_policy(path, env="WMRPointToPose-v0")
+    path = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v1.zip"
+    pol = load_policy(path, env="WMRPointToPose-v1")
     assert pol.stats is not None and pol.stats.source.endswith("vecnormalize.npz")
-    env = gym.make("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v1")
     obs, _ = env.reset(seed=0)
     # the npz statistics normalise exactly as SB3's VecNormalize does with them
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    vn = pol.stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v0")]))
+    vn = pol.stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v1")]))
     assert not np.allclose(vn.normalize_obs(obs), obs)  # it does change the observation
     np.testing.assert_array_equal(pol._normalize(obs), vn.normalize_obs(obs).astype(np.float32))
     # a whole episode: the loaded policy on the raw env acts, step for step, as SB3's own
@@ -106,7 +106,7 @@ def test_save_load_round_trip_acts_like_the_model(trained):
 
 def test_resume_continues_the_timestep_count(trained):
     tmp, _ = trained
-    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v0.zip"
+    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v1.zip"
     proc = _train(tmp, "-i", str(model))
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((tmp / "ppo" / "WMRPointToPose-v0_2" / "train_summary.json").read_text())
@@ -115,7 +115,7 @@ def test_resume_continues_the_timestep_count(trained):
 
 def test_evaluate_cli_writes_json(trained, tmp_path):
     tmp, _ = trained
-    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v0.zip"
+    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v1.zip"
     out = tmp_path / "eval.json"
     proc = subprocess.run(
         [
@@ -124,7 +124,7 @@ def test_evaluate_cli_writes_json(trained, tmp_path):
             "agents.evaluate",
             str(model),
             "--env",
-            "WMRPointToPose-v0",
+            "WMRPointToPose-v1",
             "--episodes",
             "2",
             "--seed",
@@ -161,7 +161,7 @@ def test_missing_or_corrupt_model_is_a_clear_error(tmp_path):
     with pytest.raises(ModelLoadError, match="could not be loaded"):
         load_policy(fake)
     proc = subprocess.run(
-        [sys.executable, "-m", "agents.evaluate", str(bad), "--env", "WMRPointToPose-v0"],
+        [sys.executable, "-m", "agents.evaluate", str(bad), "--env", "WMRPointToPose-v1"],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -175,7 +175,7 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
         "-m",
         "agents.train",
         "--env",
-        "WMRWallFollow-v0",
+        "WMRWallFollow-v1",
         "--n-envs",
         "2",
         "-n",
@@ -210,13 +210,13 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
             proc.communicate()
     assert proc.returncode == 130, err[-2000:]
     assert "interrupted" in err
-    assert (run / "WMRWallFollow-v0.zip").is_file()
-    assert (run / "WMRWallFollow-v0" / "vecnormalize.npz").is_file()
+    assert (run / "WMRWallFollow-v1.zip").is_file()
+    assert (run / "WMRWallFollow-v1" / "vecnormalize.npz").is_file()
     assert json.loads((run / "train_summary.json").read_text())["interrupted"] is True
-    load_policy(run / "WMRWallFollow-v0.zip", env="WMRWallFollow-v0")
+    load_policy(run / "WMRWallFollow-v1.zip", env="WMRWallFollow-v1")
     ckpts = sorted((run / "checkpoints").glob("model_*_steps.zip"))
     assert ckpts, "no wall-clock checkpoint within 120 s"
-    pol = load_policy(ckpts[-1], env="WMRWallFollow-v0")  # its statistics beside it
+    pol = load_policy(ckpts[-1], env="WMRWallFollow-v1")  # its statistics beside it
     assert pol.stats.source.endswith(
         ckpts[-1].stem.replace("model_", "model_vecnormalize_") + ".npz"
     )
@@ -275,8 +275,8 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
     from agents.bc import collect
     from agents.normalization import load_npz
 
-    obs, _, _ = collect("WMRPointToPose-v0", 600, {}, noise=0.1, progress=False)
-    stats = load_npz(run / "WMRPointToPose-v0" / "vecnormalize.npz")
+    obs, _, _ = collect("WMRPointToPose-v1", 600, {}, noise=0.1, progress=False)
+    stats = load_npz(run / "WMRPointToPose-v1" / "vecnormalize.npz")
     np.testing.assert_allclose(stats.obs_mean, obs.mean(0), rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(stats.obs_var, obs.var(0) + 1e-8, rtol=1e-5, atol=1e-6)
     assert stats.obs_count == 600
@@ -291,9 +291,9 @@ def test_cloned_policy_imitates_the_demonstrator():
     from agents.common import make_vec_env
 
     torch.set_num_threads(1)
-    obs, act, stats = collect("WMRPointToPose-v0", 3000, {}, noise=0.1)
+    obs, act, stats = collect("WMRPointToPose-v1", 3000, {}, noise=0.1)
     assert stats["success_rate_with_noise"] > 0.5 and obs.shape == (3000, 16)
-    venv = VecNormalize(make_vec_env("WMRPointToPose-v0", 1, 0, {}))
+    venv = VecNormalize(make_vec_env("WMRPointToPose-v1", 1, 0, {}))
     model = PPO("MlpPolicy", venv, seed=0, policy_kwargs={"log_std_init": -2.3})
     before = float(
         np.mean((model.predict(venv.normalize_obs(obs), deterministic=True)[0] - act) ** 2)
@@ -314,7 +314,7 @@ def _vecnormalize_pickle(stats, path):
     """Write ``stats`` as SB3 and rl-zoo3 do: a pickled VecNormalize."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    vn = stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v0")]))
+    vn = stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v1")]))
     path.parent.mkdir(parents=True, exist_ok=True)
     vn.save(str(path))
 
@@ -324,16 +324,16 @@ def test_statistics_found_in_rl_zoo3_and_sb3_layouts(tmp_path):
     <run>/<env>/vecnormalize.pkl; SB3 CheckpointCallback: <prefix>_vecnormalize_<n>_steps.pkl."""
     import shutil
 
-    src = _shipped("WMRPointToPose-v0")
-    shipped = load_policy(src, env="WMRPointToPose-v0")
-    obs = gym.make("WMRPointToPose-v0").reset(seed=5)[0]
+    src = _shipped("WMRPointToPose-v1")
+    shipped = load_policy(src, env="WMRPointToPose-v1")
+    obs = gym.make("WMRPointToPose-v1").reset(seed=5)[0]
     want = shipped.predict(obs)[0]
     run = tmp_path / "ppo" / "WMRPointToPose-v0_1"
-    _vecnormalize_pickle(shipped.stats, run / "WMRPointToPose-v0" / "vecnormalize.pkl")
-    for name in ("WMRPointToPose-v0.zip", "best_model.zip", "rl_model_4000_steps.zip"):
+    _vecnormalize_pickle(shipped.stats, run / "WMRPointToPose-v1" / "vecnormalize.pkl")
+    for name in ("WMRPointToPose-v1.zip", "best_model.zip", "rl_model_4000_steps.zip"):
         shutil.copyfile(src, run / name)
-        pol = load_policy(run / name, env="WMRPointToPose-v0")
-        assert pol.stats.source == str(run / "WMRPointToPose-v0" / "vecnormalize.pkl"), name
+        pol = load_policy(run / name, env="WMRPointToPose-v1")
+        assert pol.stats.source == str(run / "WMRPointToPose-v1" / "vecnormalize.pkl"), name
         np.testing.assert_array_equal(pol.predict(obs)[0], want)
     # without the env id, the one <run>/*/vecnormalize.pkl is found for best_model.zip
     assert load_policy(run / "best_model.zip").stats.source.endswith("vecnormalize.pkl")
@@ -342,7 +342,7 @@ def test_statistics_found_in_rl_zoo3_and_sb3_layouts(tmp_path):
     shutil.copyfile(src, ckpt)
     _vecnormalize_pickle(shipped.stats, ckpt.parent / "rl_model_vecnormalize_500_steps.pkl")
     (ckpt.parent / "vec_normalize.pkl").write_bytes(b"must not be picked over the checkpoint's")
-    pol = load_policy(ckpt, env="WMRPointToPose-v0")
+    pol = load_policy(ckpt, env="WMRPointToPose-v1")
     assert pol.stats.source.endswith("rl_model_vecnormalize_500_steps.pkl")
     np.testing.assert_array_equal(pol.predict(obs)[0], want)
 
@@ -352,10 +352,10 @@ def test_statistics_of_another_shape_are_refused(tmp_path):
 
     from agents.normalization import load_npz, save_npz
 
-    model = tmp_path / "WMRPointToPose-v0.zip"
-    shutil.copyfile(_shipped("WMRPointToPose-v0"), model)
-    wf = load_npz(ROOT / "agents" / "pretrained" / "WMRWallFollow-v0.vecnormalize.npz")
-    save_npz(wf, tmp_path / "WMRPointToPose-v0.vecnormalize.npz")
+    model = tmp_path / "WMRPointToPose-v1.zip"
+    shutil.copyfile(_shipped("WMRPointToPose-v1"), model)
+    wf = load_npz(ROOT / "agents" / "pretrained" / "WMRWallFollow-v1.vecnormalize.npz")
+    save_npz(wf, tmp_path / "WMRPointToPose-v1.vecnormalize.npz")
     with pytest.raises(ModelLoadError, match=r"shape \(11,\).*\(16,\)"):
         load_policy(model)
 
@@ -364,8 +364,8 @@ def test_shipped_point_to_pose_policy_needs_its_statistics():
     """The issue's silent failure: without its statistics the policy fails; with them it works."""
     from wmr_gym.evaluation import run_episode
 
-    path = _shipped("WMRPointToPose-v0")
-    env = gym.make("WMRPointToPose-v0")
+    path = _shipped("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v1")
     seeds = (1000, 1001, 1002)  # the shipped evaluation's seeds: 99% success there
     normal = load_policy(path, env=env)
     raw = load_policy(path, env=env, normalize=False)
@@ -382,28 +382,28 @@ def test_space_check_refuses_other_shapes_and_actions_and_warns_on_bounds_only()
 
     from agents.policy import SpaceMismatchError, check_spaces
 
-    env = gym.make("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v1")
     obs, act = env.observation_space, env.action_space
 
     def model(o, a):
         return SimpleNamespace(observation_space=o, action_space=a)
 
-    assert check_spaces(model(obs, act), env, "m.zip", "WMRPointToPose-v0") is None
+    assert check_spaces(model(obs, act), env, "m.zip", "WMRPointToPose-v1") is None
     wider = spaces.Box(obs.low * 2, obs.high * 2, dtype=obs.dtype)
-    warning = check_spaces(model(wider, act), env, "m.zip", "WMRPointToPose-v0")
+    warning = check_spaces(model(wider, act), env, "m.zip", "WMRPointToPose-v1")
     assert warning and "bounds" in warning and "m.zip" in warning
     other_act = spaces.Box(-2.0, 2.0, (2,), np.float32)
     with pytest.raises(SpaceMismatchError, match=r"action space Box\(shape=\(2,\).*high=2\)"):
-        check_spaces(model(obs, other_act), env, "m.zip", "WMRPointToPose-v0")
+        check_spaces(model(obs, other_act), env, "m.zip", "WMRPointToPose-v1")
     as_float64 = spaces.Box(
         obs.low.astype(np.float64), obs.high.astype(np.float64), dtype=np.float64
     )
     with pytest.raises(SpaceMismatchError, match="float64"):
-        check_spaces(model(as_float64, act), env, "m.zip", "WMRPointToPose-v0")
+        check_spaces(model(as_float64, act), env, "m.zip", "WMRPointToPose-v1")
 
 
 # --- SAC (+ HER on the goal-conditioned id) through agents.train ------------------------------
-GOAL_ID = "WMRPointToPoseGoal-v0"
+GOAL_ID = "WMRPointToPoseGoal-v1"
 
 
 def _train_sac(tmp_path, env_id, *params):
@@ -486,10 +486,10 @@ def test_sac_with_her_runs_on_the_goal_id_through_train(goal_run):
 
 
 def test_sac_on_a_flat_id_through_train(tmp_path):
-    summary = _train_sac(tmp_path, "WMRPointToPose-v0", "learning_starts:50")
+    summary = _train_sac(tmp_path, "WMRPointToPose-v1", "learning_starts:50")
     assert summary["num_timesteps"] == 300
-    pol = load_policy(Path(summary["model"]), env="WMRPointToPose-v0")
-    obs, _ = gym.make("WMRPointToPose-v0").reset(seed=0)
+    pol = load_policy(Path(summary["model"]), env="WMRPointToPose-v1")
+    obs, _ = gym.make("WMRPointToPose-v1").reset(seed=0)
     assert pol.predict(obs)[0].shape == (2,)
 
 
@@ -503,11 +503,11 @@ def test_sac_on_a_flat_id_through_train(tmp_path):
         ),
         (GOAL_ID, ["learning_starts:1000"], r"learning_starts must be >= .* = 1200.*got 1000"),
         (
-            "WMRPointToPose-v0",
+            "WMRPointToPose-v1",
             ["replay_buffer_class:HerReplayBuffer", "learning_starts:5000"],
             "HerReplayBuffer needs a goal-conditioned env",
         ),
-        ("WMRPointToPose-v0", ["policy:MultiInputPolicy"], "use MlpPolicy"),
+        ("WMRPointToPose-v1", ["policy:MultiInputPolicy"], "use MlpPolicy"),
         (GOAL_ID, ["tau:0"], r"tau must be a number in \(0, 1\], got 0"),
         (GOAL_ID, ["replay_buffer_kwargs:dict(n_sampled_goal=0)"], "n_sampled_goal is an integer"),
     ],
@@ -557,7 +557,7 @@ def test_dict_statistics_round_trip_and_normalise_as_vecnormalize(tmp_path):
     for k in stats.keys:
         np.testing.assert_array_equal(again.normalize_obs(raw)[k], sb3[k])
     with pytest.raises(StatisticsError, match="per key of a dict observation"):
-        stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v0")]))
+        stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v1")]))
 
 
 def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
@@ -568,9 +568,9 @@ def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
     from agents.policy import GoalPolicyOnFlatEnv, goal_counterpart
     from wmr_gym.tasks.point_to_pose_goal import PointToPoseGoalTask
 
-    flat, goal = gym.make("WMRPointToPose-v0"), gym.make(GOAL_ID)
+    flat, goal = gym.make("WMRPointToPose-v1"), gym.make(GOAL_ID)
     assert goal_counterpart(flat) == (GOAL_ID, PointToPoseGoalTask)
-    assert goal_counterpart(goal) is None and goal_counterpart(gym.make("WMRWallFollow-v0")) is None
+    assert goal_counterpart(goal) is None and goal_counterpart(gym.make("WMRWallFollow-v1")) is None
     inner = SimpleNamespace(stats=None, path="m.zip", model=None)
     adapter = GoalPolicyOnFlatEnv(
         inner, flat.unwrapped.observation_layout, PointToPoseGoalTask, GOAL_ID
@@ -600,7 +600,7 @@ def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run,
     rows = compare(
         [
             "--env",
-            "WMRPointToPose-v0",
+            "WMRPointToPose-v1",
             "--controller",
             "baseline",
             "--controller",
@@ -625,14 +625,14 @@ def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run,
     assert [e["steps"] for e in by[f"sb3:{model}"]] != [e["steps"] for e in by["baseline"]]
     # on the wall-following env the goal policy does not fit: a named error before any episode
     proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.compare", "--env", "WMRWallFollow-v0"]
+        [sys.executable, "-m", "benchmarks.compare", "--env", "WMRWallFollow-v1"]
         + ["--controller", f"sb3:{model}", "--episodes", "1", "--out", str(tmp_path / "x")],
         cwd=ROOT,
         capture_output=True,
         text=True,
         timeout=300,
     )
-    assert proc.returncode == 2 and "does not fit env WMRWallFollow-v0" in proc.stderr
+    assert proc.returncode == 2 and "does not fit env WMRWallFollow-v1" in proc.stderr
 
 
 def test_learning_curve_script_plots_a_runs_evaluations(goal_run, tmp_path):

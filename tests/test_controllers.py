@@ -22,7 +22,7 @@ WF = WallFollowTask.layout
 def _run_p2p(ctrl, case, extra_s=3.0, **env_kwargs):
     """Run to the scaled reference's end plus ``extra_s`` (tolerances tight: no early stop)."""
     env = gym.make(
-        "WMRPointToPose-v0",
+        "WMRPointToPose-v1",
         position_tolerance_m=1e-3,
         heading_tolerance_deg=0.01,
         max_episode_steps=2000,
@@ -97,14 +97,14 @@ def test_commanded_torque_is_what_inverse_dynamics_of_the_reference_needs_when_o
 
 @pytest.mark.parametrize("case", ["thesis_1", "thesis_2"])
 def test_wall_following_cases_converge(case):
-    env = gym.make("WMRWallFollow-v0", sensor_noise=0.0, max_episode_steps=1200)
+    env = gym.make("WMRWallFollow-v1", sensor_noise=0.0, max_episode_steps=1200)
     rec = run_episode(env, ThesisWallFollow.from_env(env), 0, options={"case": case})
     assert rec.success and not rec.collision
     assert rec.final_position_error_m < 0.1 and abs(rec.final_heading_error_deg) < 5
 
 
 def test_wall_following_random_rooms_with_noise():
-    env = gym.make("WMRWallFollow-v0")
+    env = gym.make("WMRWallFollow-v1")
     recs = [run_episode(env, ThesisWallFollow.from_env(env), s) for s in range(4)]
     assert summarize(recs)["success_rate"] >= 0.75
 
@@ -114,7 +114,7 @@ def test_bad_action_from_a_controller_is_named():
         def predict(self, obs, state=None, episode_start=None, deterministic=True):
             return np.array([np.nan, 0.0]), state
 
-    env = gym.make("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v1")
     with pytest.raises(BadActionError, match="broken"):
         run_episode(env, Broken(), 0, name="broken")
 
@@ -133,7 +133,7 @@ def test_controller_arguments_checked():
 def test_batched_predict_acts_as_one_controller_per_env():
     """Two episodes stepped side by side: the batched call (one state per env) commands
     exactly what a controller of its own commands in each, step after step."""
-    envs = [gym.make("WMRWallFollow-v0") for _ in range(2)]
+    envs = [gym.make("WMRWallFollow-v1") for _ in range(2)]
     obs = np.stack([e.reset(seed=s)[0] for e, s in zip(envs, (0, 1), strict=True)])
     batched = ThesisWallFollow.from_env(envs[0])
     own = [ThesisWallFollow.from_env(e) for e in envs]
@@ -150,7 +150,7 @@ def test_batched_predict_acts_as_one_controller_per_env():
 def test_polar_regulator_reaches_random_goals():
     from wmr_gym.controllers import PolarPointToPose
 
-    env = gym.make("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v1")
     recs = [run_episode(env, PolarPointToPose.from_env(env), s) for s in range(5)]
     assert summarize(recs)["success_rate"] == 1.0
 
@@ -162,7 +162,7 @@ def test_polar_regulator_reaches_random_goals():
 def test_time_optimal_baseline_drives_close_to_its_bound_and_stops_on_the_goal(start, goal):
     from wmr_gym.trajectories import task_bound
 
-    env = gym.make("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v1")
     ctrl = TimeOptimalPointToPose.from_env(env)
     rec = run_episode(env, ctrl, 0, options={"start_pose": start, "goal_pose": goal})
     bound = task_bound(env.unwrapped.params, start, goal)
@@ -179,7 +179,7 @@ def test_time_optimal_baseline_drives_close_to_its_bound_and_stops_on_the_goal(s
 def test_time_optimal_commands_replayed_in_the_model_reach_the_goal():
     """Re-simulate what the controller commanded (the plant's clipping included) in the
     analytic model: the commands themselves take the robot to the goal and stop it."""
-    env = gym.make("WMRPointToPose-v0", sensor_noise=0.0)
+    env = gym.make("WMRPointToPose-v1", sensor_noise=0.0)
     ctrl = TimeOptimalPointToPose.from_env(env)
     actions = []
     obs, info = env.reset(seed=0, options={"case": "thesis"})
@@ -201,7 +201,7 @@ def test_wall_follower_on_the_benchmark_seeds_never_collides_and_holds_two_cm():
     ran into the wall after a convex corner before the corner manoeuvre), default sonar
     noise, dropouts and outliers: every episode succeeds without touching a wall, and the
     straight-wall RMS (the benchmark's mean over episodes) is at most 2 cm."""
-    env = gym.make("WMRWallFollow-v0")
+    env = gym.make("WMRWallFollow-v1")
     recs = [run_episode(env, ThesisWallFollow.from_env(env), seed) for seed in range(20)]
     for rec in recs:
         assert rec.success and not rec.collision, rec.seed

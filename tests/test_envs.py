@@ -29,7 +29,7 @@ def test_sb3_check_env(env_id):
 
 
 def test_string_entry_point_form():
-    env = gym.make("wmr_gym:WMRWallFollow-v0")
+    env = gym.make("wmr_gym:WMRWallFollow-v1")
     assert env.spec.max_episode_steps == 600
     env.reset(seed=1)
 
@@ -103,7 +103,7 @@ def test_nan_action_is_an_error_and_out_of_range_is_clipped(env_id):
 
 
 def test_info_contract_and_torque_mapping():
-    env = gym.make("WMRPointToPose-v0", torque_limit_nm=10.0)
+    env = gym.make("WMRPointToPose-v1", torque_limit_nm=10.0)
     _, info = env.reset(seed=0)
     assert "randomization" in info
     _, _, _, _, info = env.step(np.array([0.5, -0.25], dtype=np.float32))
@@ -134,7 +134,7 @@ def test_info_contract_and_torque_mapping():
 )
 def test_bad_options_name_the_option(kwargs, name):
     with pytest.raises(ValueError, match=name):
-        gym.make("WMRWallFollow-v0", **kwargs)
+        gym.make("WMRWallFollow-v1", **kwargs)
 
 
 def test_bad_render_mode_named():
@@ -144,8 +144,8 @@ def test_bad_render_mode_named():
 
 def test_unknown_option_and_reset_option_are_errors():
     with pytest.raises(TypeError):
-        gym.make("WMRWallFollow-v0", load_kg=20.0)
-    env = gym.make("WMRPointToPose-v0")
+        gym.make("WMRWallFollow-v1", load_kg=20.0)
+    env = gym.make("WMRPointToPose-v1")
     with pytest.raises(ValueError, match="colour"):
         env.reset(seed=0, options={"colour": "red"})
     with pytest.raises(ValueError, match="case"):
@@ -153,7 +153,7 @@ def test_unknown_option_and_reset_option_are_errors():
 
 
 def test_rates_declared_and_validated():
-    env = gym.make("WMRWallFollow-v0", physics_dt=0.005, control_dt=0.1)
+    env = gym.make("WMRWallFollow-v1", physics_dt=0.005, control_dt=0.1)
     assert env.unwrapped.metadata["physics_dt"] == 0.005
     assert env.unwrapped.metadata["control_dt"] == 0.1
     assert env.unwrapped.metadata["render_fps"] == 10
@@ -161,18 +161,18 @@ def test_rates_declared_and_validated():
 
 
 def test_thesis_cases_selectable():
-    env = gym.make("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v1")
     _, info = env.reset(seed=0, options={"case": "thesis_load"})
     np.testing.assert_allclose(info["pose"], [0, 0, 0])
     np.testing.assert_allclose(info["goal"], [1.5, 7.0, math.pi / 2])
     assert info["params"]["load_mass_kg"] == 20.0
-    env = gym.make("WMRWallFollow-v0")
+    env = gym.make("WMRWallFollow-v1")
     _, info = env.reset(seed=0, options={"case": "thesis_2"})
     np.testing.assert_allclose(info["pose"], [5.0, 0.0, 0.0])
 
 
 def test_domain_randomization_reported_and_reproducible():
-    env = gym.make("WMRPointToPose-v0", domain_randomization=True)
+    env = gym.make("WMRPointToPose-v1", domain_randomization=True)
     _, i1 = env.reset(seed=5)
     _, i2 = env.reset(seed=5)
     _, i3 = env.reset(seed=6)
@@ -181,7 +181,7 @@ def test_domain_randomization_reported_and_reproducible():
 
 
 def test_command_latency_delays_torque():
-    env = gym.make("WMRPointToPose-v0", command_latency_steps=2)
+    env = gym.make("WMRPointToPose-v1", command_latency_steps=2)
     env.reset(seed=0)
     a = np.array([0.5, 0.5], dtype=np.float32)
     torques = [env.step(a)[4]["motor_torque"][0] for _ in range(3)]
@@ -189,7 +189,7 @@ def test_command_latency_delays_torque():
 
 
 def test_collision_terminates_with_cost():
-    env = gym.make("WMRWallFollow-v0", sensor_noise=0.0)
+    env = gym.make("WMRWallFollow-v1", sensor_noise=0.0)
     env.reset(seed=0, options={"case": "thesis_1"})
     info = {}
     for _ in range(200):  # turn left into the wall at x = -1
@@ -201,7 +201,7 @@ def test_collision_terminates_with_cost():
 
 
 def test_rgb_array_shows_the_robot():
-    env = gym.make("WMRWallFollow-v0", render_mode="rgb_array")
+    env = gym.make("WMRWallFollow-v1", render_mode="rgb_array")
     env.reset(seed=0)
     img = env.render()
     assert img.shape == (640, 640, 3) and img.dtype == np.uint8
@@ -217,21 +217,21 @@ def test_reference_distance_reset_option():
 
 def test_sonar_parameters_are_options():
     env = gym.make(
-        "WMRWallFollow-v0", sonar={"n_rays": 9, "update_period_s": 0.05, "max_range_m": 6.0}
+        "WMRWallFollow-v1", sonar={"n_rays": 9, "update_period_s": 0.05, "max_range_m": 6.0}
     )
     env.reset(seed=0)
     specs = env.unwrapped.sonars.specs
     assert all(s.n_rays == 9 and s.update_period_s == 0.05 and s.max_range_m == 6.0 for s in specs)
     with pytest.raises(ValueError, match="colour"):
-        gym.make("WMRWallFollow-v0", sonar={"colour": 1})
+        gym.make("WMRWallFollow-v1", sonar={"colour": 1})
     with pytest.raises(ValueError, match="dropout_prob"):
-        gym.make("WMRWallFollow-v0", sonar={"dropout_prob": 2.0})
+        gym.make("WMRWallFollow-v1", sonar={"dropout_prob": 2.0})
 
 
 def test_reference_distance_option_places_the_start_at_that_distance():
     # the start is drawn for the reference distance asked for, so the reward's true distance
     # error and the sonars' estimate agree at reset (issue 12, item 5)
-    env = gym.make("WMRWallFollow-v0", sensor_noise=0.0)
+    env = gym.make("WMRWallFollow-v1", sensor_noise=0.0)
     lay = env.unwrapped.observation_layout
     agree = 0
     for seed in range(40):
@@ -241,3 +241,17 @@ def test_reference_distance_option_places_the_start_at_that_distance():
             est = obs[lay["wall_distance_error"]]
             agree += np.sign(est) == np.sign(info["distance_error_m"]) or abs(est) < 0.05
     assert agree >= 35
+
+
+def test_wall_follow_random_starts_never_touch_a_wall():
+    """v1: the random start keeps the body START_CLEARANCE_M off the wall (v0 could start in
+    contact: seed 197 collided with a zero action on its first step)."""
+    from wmr_gym.tasks.wall_follow import START_CLEARANCE_M
+
+    venv = gym.make_vec("WMRWallFollow-v1", num_envs=64, vectorization_mode="vector_entry_point")
+    for seed in (0, 64, 128, 192):
+        venv.reset(seed=seed)
+        sim = venv.unwrapped.sim
+        gap = sim.plant.clearance_bounded(sim.walls, 1.0)
+        assert gap.min() >= START_CLEARANCE_M - 1e-9, (seed, int(gap.argmin()), gap.min())
+    venv.close()

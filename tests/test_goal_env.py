@@ -1,4 +1,4 @@
-"""WMRPointToPoseGoal-v0: the goal-conditioned point to pose (Dict observation, compute_reward)."""
+"""WMRPointToPoseGoal-v1: the goal-conditioned point to pose (Dict observation, compute_reward)."""
 
 import math
 
@@ -11,8 +11,8 @@ import wmr_gym
 from wmr_gym.controllers import ThesisPointToPose
 from wmr_gym.tasks.point_to_pose_goal import GOAL_INFO_KEYS
 
-GOAL_ID = "WMRPointToPoseGoal-v0"
-FLAT_ID = "WMRPointToPose-v0"
+GOAL_ID = "WMRPointToPoseGoal-v1"
+FLAT_ID = "WMRPointToPose-v1"
 REWARD_TYPES = ["sparse", "dense"]
 OBS_NAMES = (
     "speed",

@@ -90,7 +90,7 @@ def test_no_speed_gain_while_skidding_in_a_turn():
 
 
 # --- item 3: walls hold ----------------------------------------------------------------------
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v0", "WMRPointToPoseGoal-v0"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPoseGoal-v1"])
 def test_full_torque_into_walls_never_sinks_nor_leaves_the_room(env_id):
     """64 sub-envs x 400 control steps of bang-bang full torque per id (51,200 steps in all, at
     the default rates): wall following ends an episode at each crash; the goal task keeps
@@ -164,16 +164,16 @@ def test_an_overlap_is_undone_at_the_end_of_the_step():
 @pytest.mark.parametrize("dt", [0.025, 0.05, 0.1, 0.5, 1.0])
 def test_a_physics_step_the_contact_solver_cannot_resolve_is_refused(dt):
     with pytest.raises(ValueError, match=r"physics_dt.*through the wall.*physics_dt <= 0\.013"):
-        gym.make("WMRWallFollow-v0", physics_dt=dt, control_dt=dt)
+        gym.make("WMRWallFollow-v1", physics_dt=dt, control_dt=dt)
 
 
 def test_the_step_limit_follows_the_robot_the_options_allow():
-    gym.make("WMRPointToPose-v0", physics_dt=0.0125)  # 0.42 m per step at 33.3 m/s: fine
-    gym.make("WMRPointToPose-v0", physics_dt=0.025, torque_limit_nm=10.0)  # 11 m/s
+    gym.make("WMRPointToPose-v1", physics_dt=0.0125)  # 0.42 m per step at 33.3 m/s: fine
+    gym.make("WMRPointToPose-v1", physics_dt=0.025, torque_limit_nm=10.0)  # 11 m/s
     with pytest.raises(ValueError, match="physics_dt.*333 m/s"):
-        gym.make("WMRPointToPose-v0", domain_randomization={"friction": 0.9})
+        gym.make("WMRPointToPose-v1", domain_randomization={"friction": 0.9})
     with pytest.raises(ValueError, match="viscous_friction_kg_per_s"):
-        gym.make("WMRPointToPose-v0", params=P.replace(viscous_friction_kg_per_s=0.0))
+        gym.make("WMRPointToPose-v1", params=P.replace(viscous_friction_kg_per_s=0.0))
     thin = World(walls=room().walls, wall_thickness_m=0.01, name="thin")
     plant = BatchPlant(1, P, 0.0125)  # fine for the tasks' 0.2 m walls, not for 1 cm ones
     with pytest.raises(ValueError, match="'thin'.*physics_dt <= 0.01"):
@@ -198,13 +198,13 @@ def test_top_speed_and_reachable_rates_against_the_plant():
 
 
 def test_observation_rate_bounds_hold_for_the_options_or_are_refused():
-    for env_id in ("WMRWallFollow-v0", "WMRPointToPose-v0"):
+    for env_id in ("WMRWallFollow-v1", "WMRPointToPose-v1"):
         lay = gym.make(env_id).unwrapped.observation_layout
         for name in ("speed", "yaw_rate"):
             assert lay.high[lay[name]] == 100.0 and lay.low[lay[name]] == -100.0
-    gym.make("WMRPointToPose-v0", domain_randomization=True)
+    gym.make("WMRPointToPose-v1", domain_randomization=True)
     with pytest.raises(ValueError, match="yaw_rate reading of 1"):
-        gym.make("WMRPointToPose-v0", domain_randomization={"friction": 0.5}, physics_dt=0.005)
+        gym.make("WMRPointToPose-v1", domain_randomization={"friction": 0.5}, physics_dt=0.005)
 
 
 # --- item 9: clones in contact ----------------------------------------------------------------
@@ -217,7 +217,7 @@ def _drive_until_contact(env, seed, action):
     return False
 
 
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v0", "WMRPointToPoseGoal-v0"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPoseGoal-v1"])
 @pytest.mark.parametrize("how", ["deepcopy", "pickle"])
 def test_a_clone_made_in_contact_continues_exactly(env_id, how):
     clone = copy.deepcopy if how == "deepcopy" else (lambda e: pickle.loads(pickle.dumps(e)))
@@ -249,7 +249,7 @@ def test_a_clone_made_in_contact_continues_exactly(env_id, how):
 
 def test_a_vector_env_pickled_in_contact_continues_exactly():
     n = 8
-    env = gym.make_vec("WMRPointToPoseGoal-v0", num_envs=n, vectorization_mode="vector_entry_point")
+    env = gym.make_vec("WMRPointToPoseGoal-v1", num_envs=n, vectorization_mode="vector_entry_point")
     env.reset(seed=3)
     push = np.tile([1.0, 0.7], (n, 1)).astype(np.float32)
     touching = 0
@@ -297,23 +297,23 @@ def test_a_vector_env_pickled_in_contact_continues_exactly():
 )
 def test_bad_make_options_are_value_errors_naming_them(kwargs, named):
     with pytest.raises(ValueError, match=named):
-        gym.make("WMRWallFollow-v0", **kwargs)
+        gym.make("WMRWallFollow-v1", **kwargs)
 
 
 @pytest.mark.parametrize(
     "env_id,options,named",
     [
-        ("WMRWallFollow-v0", {"start_pose": (1e6, 0.0, 0.0)}, "start_pose.*outside"),
-        ("WMRWallFollow-v0", {"start_pose": (0.5, 0.5, 0.0)}, "start_pose.*into the wall"),
-        ("WMRWallFollow-v0", {"case": "thesis_1", "start_pose": (-3, 0, 0)}, "behind the wall"),
-        ("WMRWallFollow-v0", {"case": "thesis_1", "start_pose": (-0.5, 0, 0)}, "into the wall"),
-        ("WMRWallFollow-v0", {"start_pose": "abc"}, "start_pose"),
-        ("WMRWallFollow-v0", {"start_pose": [[1, 2, 3]]}, "start_pose"),
-        ("WMRWallFollow-v0", {"start_pose": (1.0, True, 0.0)}, "start_pose"),
-        ("WMRWallFollow-v0", {"case": ["thesis_1"]}, "case"),
-        ("WMRWallFollow-v0", {"reference_distance_m": math.nan}, "reference_distance_m"),
-        ("WMRPointToPose-v0", {"goal_pose": (14.0, 14.0, 0.7)}, "goal_pose.*into the wall"),
-        ("WMRPointToPose-v0", {"start_pose": (20.0, 0.0, 0.0)}, "start_pose"),
+        ("WMRWallFollow-v1", {"start_pose": (1e6, 0.0, 0.0)}, "start_pose.*outside"),
+        ("WMRWallFollow-v1", {"start_pose": (0.5, 0.5, 0.0)}, "start_pose.*into the wall"),
+        ("WMRWallFollow-v1", {"case": "thesis_1", "start_pose": (-3, 0, 0)}, "behind the wall"),
+        ("WMRWallFollow-v1", {"case": "thesis_1", "start_pose": (-0.5, 0, 0)}, "into the wall"),
+        ("WMRWallFollow-v1", {"start_pose": "abc"}, "start_pose"),
+        ("WMRWallFollow-v1", {"start_pose": [[1, 2, 3]]}, "start_pose"),
+        ("WMRWallFollow-v1", {"start_pose": (1.0, True, 0.0)}, "start_pose"),
+        ("WMRWallFollow-v1", {"case": ["thesis_1"]}, "case"),
+        ("WMRWallFollow-v1", {"reference_distance_m": math.nan}, "reference_distance_m"),
+        ("WMRPointToPose-v1", {"goal_pose": (14.0, 14.0, 0.7)}, "goal_pose.*into the wall"),
+        ("WMRPointToPose-v1", {"start_pose": (20.0, 0.0, 0.0)}, "start_pose"),
     ],
 )
 def test_bad_reset_options_are_value_errors_naming_them(env_id, options, named):
@@ -323,10 +323,10 @@ def test_bad_reset_options_are_value_errors_naming_them(env_id, options, named):
 
 
 def test_good_poses_are_accepted():
-    gym.make("WMRWallFollow-v0").reset(
+    gym.make("WMRWallFollow-v1").reset(
         seed=0, options={"case": "thesis_1", "start_pose": (1.5, 0, 0)}
     )
-    gym.make("WMRPointToPose-v0").reset(seed=0, options={"goal_pose": (14.0, 14.0, 0.0)})
+    gym.make("WMRPointToPose-v1").reset(seed=0, options={"goal_pose": (14.0, 14.0, 0.0)})
 
 
 @pytest.mark.parametrize(
@@ -343,7 +343,7 @@ def test_good_poses_are_accepted():
     ],
 )
 def test_one_rule_for_actions(action):
-    env = gym.make("WMRPointToPose-v0")
+    env = gym.make("WMRPointToPose-v1")
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(action)
@@ -417,14 +417,14 @@ def _hundred_steps_in_bounds(env, rng):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    env_id=st.sampled_from(["WMRWallFollow-v0", "WMRPointToPose-v0", "WMRPointToPoseGoal-v0"]),
+    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v1", "WMRPointToPoseGoal-v1"]),
     options=st.fixed_dictionaries({}, optional=_MAKE),
     sonar=st.one_of(st.none(), _SONAR),
     seed=st.integers(0, 2**16),
 )
 def test_make_options_property(env_id, options, sonar, seed):
     kw = dict(options)
-    if sonar is not None and env_id == "WMRWallFollow-v0":
+    if sonar is not None and env_id == "WMRWallFollow-v1":
         kw["sonar"] = sonar
     if "physics_dt" in kw:
         kw["control_dt"] = 0.05
@@ -444,7 +444,7 @@ _POSE = st.one_of(
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    env_id=st.sampled_from(["WMRWallFollow-v0", "WMRPointToPose-v0"]),
+    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v1"]),
     options=st.fixed_dictionaries(
         {},
         optional={
@@ -479,7 +479,7 @@ def test_reset_options_property(env_id, options, seed):
 )
 def test_actions_property(action):
     """Anything is either a ValueError about the action or a step with sane observations."""
-    env = gym.make("WMRWallFollow-v0")
+    env = gym.make("WMRWallFollow-v1")
     env.reset(seed=0)
     try:
         obs = env.step(action)[0]

@@ -17,8 +17,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_closing_one_human_env_leaves_the_other_drawing():
     # conftest sets SDL_VIDEODRIVER=dummy: a real display surface, no window on screen
-    a = gym.make("WMRPointToPose-v0", render_mode="human")
-    b = gym.make("WMRWallFollow-v0", render_mode="human")
+    a = gym.make("WMRPointToPose-v1", render_mode="human")
+    b = gym.make("WMRWallFollow-v1", render_mode="human")
     a.reset(seed=0)
     b.reset(seed=0)
     a.render()
@@ -32,7 +32,7 @@ def test_closing_one_human_env_leaves_the_other_drawing():
     assert pygame.display.get_init()
     b.close()
     assert not pygame.display.get_init()  # the last one out shuts the display
-    c = gym.make("WMRPointToPose-v0", render_mode="human")  # and it comes back when needed
+    c = gym.make("WMRPointToPose-v1", render_mode="human")  # and it comes back when needed
     c.reset(seed=1)
     c.render()
     assert pygame.display.get_surface() is not None
@@ -42,7 +42,7 @@ def test_closing_one_human_env_leaves_the_other_drawing():
 def test_rgb_array_render_leaves_the_process_environment_alone():
     code = (
         "import os, gymnasium as gym, numpy as np, wmr_gym\n"
-        "env = gym.make('WMRPointToPose-v0', render_mode='rgb_array')\n"
+        "env = gym.make('WMRPointToPose-v1', render_mode='rgb_array')\n"
         "env.reset(seed=0)\n"
         "img = env.render()\n"
         "env.close()\n"
@@ -61,10 +61,10 @@ def test_rgb_array_render_leaves_the_process_environment_alone():
 
 
 def test_rgb_array_frames_do_not_depend_on_a_human_env_being_open():
-    r = gym.make("WMRPointToPose-v0", render_mode="rgb_array")
+    r = gym.make("WMRPointToPose-v1", render_mode="rgb_array")
     r.reset(seed=2)
     before = r.render()
-    h = gym.make("WMRPointToPose-v0", render_mode="human")
+    h = gym.make("WMRPointToPose-v1", render_mode="human")
     h.reset(seed=3)
     h.render()
     h.close()

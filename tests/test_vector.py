@@ -81,7 +81,7 @@ def test_same_actions_give_the_same_trajectories_as_single_envs(env_id):
 
 def _crash_options(env_id):
     # facing a wall from close by: full torque ends the episode by collision within steps
-    if env_id == "WMRWallFollow-v0":
+    if env_id == "WMRWallFollow-v1":
         return {"case": "thesis_1", "start_pose": (0.2, 0.0, np.pi)}
     return {"start_pose": (12.5, 0.0, 0.0), "goal_pose": (0.0, 0.0, 0.0)}
 
@@ -106,7 +106,7 @@ def test_next_step_autoreset_convention(env_id):
 
 
 def test_truncation_after_max_episode_steps_then_reset():
-    venv = make_vec("WMRPointToPose-v0", 2, max_episode_steps=3)
+    venv = make_vec("WMRPointToPose-v1", 2, max_episode_steps=3)
     venv.reset(seed=0)
     zero = np.zeros((2, 2), dtype=np.float32)
     for _ in range(2):
@@ -120,7 +120,7 @@ def test_truncation_after_max_episode_steps_then_reset():
 
 
 def test_same_step_autoreset_reports_final_observation():
-    env_id = "WMRWallFollow-v0"
+    env_id = "WMRWallFollow-v1"
     venv = make_vec(env_id, 2, autoreset_mode="SameStep")
     assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     venv.reset(seed=0, options=_crash_options(env_id))
@@ -137,7 +137,7 @@ def test_same_step_autoreset_reports_final_observation():
 
 
 def test_reset_mask_resets_only_those_sub_envs():
-    venv = make_vec("WMRPointToPose-v0", 3)
+    venv = make_vec("WMRPointToPose-v1", 3)
     venv.reset(seed=0)
     for _ in range(5):
         venv.step(np.full((3, 2), 0.3, dtype=np.float32))
@@ -162,16 +162,16 @@ def test_make_vec_validates_like_make(kwargs, match):
     kw = dict(kwargs)
     n = kw.pop("num_envs", 2)
     with pytest.raises(ValueError, match=match):
-        make_vec("WMRPointToPose-v0", n, **kw)
+        make_vec("WMRPointToPose-v1", n, **kw)
 
 
 def test_unknown_option_is_a_type_error_as_for_make():
     with pytest.raises(TypeError):
-        make_vec("WMRPointToPose-v0", 2, no_such_option=1)
+        make_vec("WMRPointToPose-v1", 2, no_such_option=1)
 
 
 def test_actions_checked():
-    venv = make_vec("WMRPointToPose-v0", 2)
+    venv = make_vec("WMRPointToPose-v1", 2)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         venv.step(np.zeros((3, 2)))
@@ -183,7 +183,7 @@ def test_actions_checked():
 
 def test_render_rgb_array_one_frame_per_sub_env():
     pytest.importorskip("pygame")
-    venv = make_vec("WMRWallFollow-v0", 2, render_mode="rgb_array")
+    venv = make_vec("WMRWallFollow-v1", 2, render_mode="rgb_array")
     venv.reset(seed=0)
     venv.step(np.zeros((2, 2), dtype=np.float32))
     frames = venv.render()
@@ -200,7 +200,7 @@ def test_sb3_adapter_and_ppo_learn_a_few_steps():
     from wmr_gym.sb3 import make_sb3_vec_env
 
     torch.set_num_threads(1)
-    venv = make_sb3_vec_env("WMRPointToPose-v0", 8, seed=0)
+    venv = make_sb3_vec_env("WMRPointToPose-v1", 8, seed=0)
     assert venv.get_attr("control_dt") == [0.05] * 8
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 8
     env = VecNormalize(VecMonitor(venv))
@@ -214,10 +214,10 @@ def test_sb3_adapter_terminal_observation_and_seeding():
     pytest.importorskip("stable_baselines3")
     from wmr_gym.sb3 import make_sb3_vec_env
 
-    a = make_sb3_vec_env("WMRWallFollow-v0", 2, seed=3)
-    b = make_sb3_vec_env("WMRWallFollow-v0", 2, seed=3)
+    a = make_sb3_vec_env("WMRWallFollow-v1", 2, seed=3)
+    b = make_sb3_vec_env("WMRWallFollow-v1", 2, seed=3)
     np.testing.assert_array_equal(a.reset(), b.reset())
-    a.set_options(_crash_options("WMRWallFollow-v0"))
+    a.set_options(_crash_options("WMRWallFollow-v1"))
     obs = a.reset()
     for _ in range(40):
         obs, rew, done, infos = a.step(np.ones((2, 2), dtype=np.float32))
@@ -294,7 +294,7 @@ def test_random_steps_stay_inside_the_declared_spaces(env_id):
 def test_vector_env_pickles_and_continues_identically():
     import pickle
 
-    venv = make_vec("WMRPointToPose-v0", 4)
+    venv = make_vec("WMRPointToPose-v1", 4)
     venv.reset(seed=3)
     a = np.full((4, 2), 0.2, dtype=np.float32)
     for _ in range(5):
@@ -314,8 +314,8 @@ def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
 
     from wmr_gym.sb3 import EnvMetricsCallback, make_sb3_vec_env
 
-    venv = make_sb3_vec_env("WMRWallFollow-v0", 2, seed=0)
-    venv.set_options(_crash_options("WMRWallFollow-v0"))
+    venv = make_sb3_vec_env("WMRWallFollow-v1", 2, seed=0)
+    venv.set_options(_crash_options("WMRWallFollow-v1"))
     venv.reset()
     total = np.zeros(2)
     for _ in range(40):
@@ -344,7 +344,7 @@ def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
             pass
 
     cap = Capture()
-    short = make_sb3_vec_env("WMRPointToPose-v0", 8, seed=0, env_kwargs={"max_episode_steps": 20})
+    short = make_sb3_vec_env("WMRPointToPose-v1", 8, seed=0, env_kwargs={"max_episode_steps": 20})
     model = PPO("MlpPolicy", short, n_steps=32, batch_size=128, n_epochs=1, seed=0)
     model.set_logger(Logger(None, [cap]))
     model.learn(32 * 8 * 2, callback=EnvMetricsCallback())
@@ -358,7 +358,7 @@ def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
 def test_a_robot_never_touches_or_senses_another_sub_envs_walls():
     # thesis_2 runs along one open wall: at full torque robot 0 leaves its 200 m region and
     # drives through where sub-env 1's walls stand; it must neither collide nor see them
-    venv = make_vec("WMRWallFollow-v0", 2, sensor_noise=0.0, max_episode_steps=None)
+    venv = make_vec("WMRWallFollow-v1", 2, sensor_noise=0.0, max_episode_steps=None)
     venv.reset(seed=0, options={"case": "thesis_2"})
     u = venv.unwrapped
     ahead = u.observation_layout["sonar_front"]
@@ -372,21 +372,21 @@ def test_a_robot_never_touches_or_senses_another_sub_envs_walls():
 
 
 def test_partial_reset_keeps_the_other_rows_goals_and_their_seeds():
-    venv = make_vec("WMRPointToPose-v0", 3)
+    venv = make_vec("WMRPointToPose-v1", 3)
     _, info0 = venv.reset(seed=0)
     goals = info0["goal"].copy()
     _, info = venv.reset(seed=5, options={"reset_mask": np.array([True, False, False])})
     np.testing.assert_array_equal(info["goal"][1:], goals[1:])  # not wiped by the reset entry
     assert info["_goal"].all()
-    single = gym.make("WMRPointToPose-v0")
+    single = gym.make("WMRPointToPose-v1")
     _, ref = single.reset(seed=5)
     np.testing.assert_array_equal(info["goal"][0], ref["goal"])  # row 0 from seed 5 + 0
     with pytest.raises(ValueError, match="first reset"):
-        make_vec("WMRPointToPose-v0", 2).reset(options={"reset_mask": np.array([True, False])})
+        make_vec("WMRPointToPose-v1", 2).reset(options={"reset_mask": np.array([True, False])})
 
 
 def test_noise_stream_is_not_sub_env_zeros_episode_stream():
-    venv = make_vec("WMRWallFollow-v0", 2)
+    venv = make_vec("WMRWallFollow-v1", 2)
     venv.reset(seed=3)
     u = venv.unwrapped
     a = u.np_random.random(8)
@@ -395,8 +395,8 @@ def test_noise_stream_is_not_sub_env_zeros_episode_stream():
 
 
 def test_same_step_reset_rows_do_not_mix_two_episodes_in_info():
-    venv = make_vec("WMRWallFollow-v0", 2, autoreset_mode="SameStep")
-    venv.reset(seed=0, options=_crash_options("WMRWallFollow-v0"))
+    venv = make_vec("WMRWallFollow-v1", 2, autoreset_mode="SameStep")
+    venv.reset(seed=0, options=_crash_options("WMRWallFollow-v1"))
     for _ in range(40):
         *_, term, _, info = venv.step(np.ones((2, 2), dtype=np.float32))
         if term.any():
@@ -417,7 +417,7 @@ def test_same_step_reset_rows_do_not_mix_two_episodes_in_info():
     ],
 )
 def test_one_rule_for_actions(bad):
-    env = gym.make("WMRPointToPose-v0").unwrapped
+    env = gym.make("WMRPointToPose-v1").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(bad)
@@ -436,11 +436,11 @@ def test_sb3_info_keys_must_be_scalar_entries():
     pytest.importorskip("stable_baselines3")
     from wmr_gym.sb3 import make_sb3_vec_env
 
-    venv = make_sb3_vec_env("WMRPointToPose-v0", 2, seed=0, info_keys=("pose",))
+    venv = make_sb3_vec_env("WMRPointToPose-v1", 2, seed=0, info_keys=("pose",))
     venv.reset()
     with pytest.raises(ValueError, match="pose"):
         venv.step(np.zeros((2, 2), dtype=np.float32))
-    ok = make_sb3_vec_env("WMRPointToPose-v0", 2, seed=0, info_keys=("cost", "collision"))
+    ok = make_sb3_vec_env("WMRPointToPose-v1", 2, seed=0, info_keys=("cost", "collision"))
     ok.reset()
     _, _, _, infos = ok.step(np.zeros((2, 2), dtype=np.float32))
     assert set(infos[0]) == {"cost", "collision"} and isinstance(infos[0]["cost"], float)

@@ -1,7 +1,7 @@
 """wmr_gym: Gymnasium environments of a torque-limited 4-wheel, 2-DOF wheeled mobile robot.
 
-``import wmr_gym`` registers ``WMRWallFollow-v0``, ``WMRPointToPose-v0`` and the goal-conditioned
-``WMRPointToPoseGoal-v0`` (``Dict`` observations, ``compute_reward``) with string entry points,
+``import wmr_gym`` registers ``WMRWallFollow-v1``, ``WMRPointToPose-v1`` and the goal-conditioned
+``WMRPointToPoseGoal-v1`` (``Dict`` observations, ``compute_reward``) with string entry points,
 for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
 (N robots in one native vector env); nothing heavy (pymunk, pygame) is imported until an env is
 made. :func:`register_task` registers a new task the same way.
@@ -15,7 +15,7 @@ from gymnasium.envs.registration import register, registry
 
 from .params import THESIS_PARAMS, RobotParams
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 __all__ = [
     "RobotParams",
     "THESIS_PARAMS",
@@ -25,10 +25,10 @@ __all__ = [
     "__version__",
 ]
 
-ENV_IDS = ("WMRWallFollow-v0", "WMRPointToPose-v0")
+ENV_IDS = ("WMRWallFollow-v1", "WMRPointToPose-v1")
 #: Goal-conditioned ids (``Dict`` observations, ``compute_reward``; not in ``ENV_IDS``, whose
 #: flat observations the controllers and benchmarks read).
-GOAL_ENV_IDS = ("WMRPointToPoseGoal-v0",)
+GOAL_ENV_IDS = ("WMRPointToPoseGoal-v1",)
 #: Episode length of every registered id (control steps; 30 s at the default 20 Hz).
 MAX_EPISODE_STEPS = 600
 
@@ -58,7 +58,7 @@ def register_task(
     )
 
 
-for _id, _name in (("WMRWallFollow-v0", "WallFollow"), ("WMRPointToPose-v0", "PointToPose")):
+for _id, _name in (("WMRWallFollow-v1", "WallFollow"), ("WMRPointToPose-v1", "PointToPose")):
     if _id not in registry:
         _module = "wall_follow" if _name == "WallFollow" else "point_to_pose"
         register(
@@ -69,5 +69,5 @@ for _id, _name in (("WMRWallFollow-v0", "WallFollow"), ("WMRPointToPose-v0", "Po
         )
 
 register_task(
-    "WMRPointToPoseGoal-v0", "wmr_gym.tasks.point_to_pose_goal:PointToPoseGoalTask", goal=True
+    "WMRPointToPoseGoal-v1", "wmr_gym.tasks.point_to_pose_goal:PointToPoseGoalTask", goal=True
 )

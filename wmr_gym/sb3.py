@@ -1,6 +1,6 @@
 """Stable-Baselines3 on the native vector env: :class:`SB3VecEnv` (needs ``stable-baselines3``).
 
-``make_sb3_vec_env("WMRWallFollow-v0", n_envs=64, seed=0)`` gives an SB3 ``VecEnv`` over one
+``make_sb3_vec_env("WMRWallFollow-v1", n_envs=64, seed=0)`` gives an SB3 ``VecEnv`` over one
 :class:`~wmr_gym.envs.vector.WMRVectorEnv` of 64 robots, ready for ``VecNormalize``,
 ``VecMonitor`` and ``PPO``/``SAC``. It speaks SB3's dialect: ``reset()`` returns observations
 only (the reset infos go to ``reset_infos``), sub-envs reset in the step that ends them (the

@@ -1,5 +1,5 @@
 # PPO hyperparameters, keyed by env id, in rl-zoo3's format; rl-zoo3 reads this file unchanged:
-#   python -m rl_zoo3.train --algo ppo --env WMRWallFollow-v0 --gym-packages wmr_gym \
+#   python -m rl_zoo3.train --algo ppo --env WMRWallFollow-v1 --gym-packages wmr_gym \
 #       -conf agents/hyperparams/ppo.yml
 # The envs' useful torques are a few N m of the +/-30 N m range: a small initial action std
 # (log_std_init -2.3, std 0.1) keeps exploration from spinning the robot at full torque.
@@ -7,7 +7,7 @@
 # the native vector env (agents.train --vec-env native, the default), where one vector step of
 # 128 robots costs little more than a few single-env steps; PPO's update then dominates less.
 # (The pretrained policies were trained with 8 envs x 256 steps, batch 256: agents/pretrained.)
-WMRWallFollow-v0:
+WMRWallFollow-v1:
   n_envs: 128
   n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
@@ -24,7 +24,7 @@ WMRWallFollow-v0:
   policy_kwargs: "dict(log_std_init=-2.3, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs: {}
 
-WMRPointToPose-v0:
+WMRPointToPose-v1:
   n_envs: 128
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'

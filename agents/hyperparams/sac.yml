@@ -1,10 +1,10 @@
 # SAC hyperparameters, keyed by env id, in rl-zoo3's format (its own goal envs, e.g.
 # FetchReach-v1 in rl-zoo3's sac.yml, are configured the same way); agents.train reads it
 # (python -m agents.train --algo sac --env ID) and so does rl-zoo3:
-#   python -m rl_zoo3.train --algo sac --env WMRPointToPoseGoal-v0 --gym-packages wmr_gym \
+#   python -m rl_zoo3.train --algo sac --env WMRPointToPoseGoal-v1 --gym-packages wmr_gym \
 #       -conf agents/hyperparams/sac.yml
 #
-# WMRPointToPoseGoal-v0 (Dict observation), SAC + HER. Sized for CPU throughput. One run of
+# WMRPointToPoseGoal-v1 (Dict observation), SAC + HER. Sized for CPU throughput. One run of
 # this entry (dense reward, stopped at 187k timesteps, 38 min) reached 0% success on 100
 # held-out seeds; a sparse-reward run was screened for 21k timesteps: agents/README.md.
 # * HER relabels with the env's compute_reward, which needs the stop condition (|v|, |w|) and
@@ -23,7 +23,7 @@
 #   step: gradient steps are the CPU's cost (~20-40 ms each on one core here); buffer_size
 #   bounds HER's per-sample scan of the buffer.
 # * gamma 0.99: the baseline needs ~140 control steps (7 s) to reach and stop at a goal.
-WMRPointToPoseGoal-v0:
+WMRPointToPoseGoal-v1:
   n_envs: 16
   n_timesteps: !!float 6e5
   policy: 'MultiInputPolicy'
@@ -44,7 +44,7 @@ WMRPointToPoseGoal-v0:
 
 # The flat ids (Box observations; the tasks' own shaped rewards), plain SAC, untuned: no run
 # of these has been made. They are here so that SAC runs on both envs (agents.train --algo sac).
-WMRPointToPose-v0:
+WMRPointToPose-v1:
   n_envs: 16
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
@@ -61,7 +61,7 @@ WMRPointToPose-v0:
   policy_kwargs: "dict(net_arch=[256, 256])"
   env_kwargs: {}
 
-WMRWallFollow-v0:
+WMRWallFollow-v1:
   n_envs: 16
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'

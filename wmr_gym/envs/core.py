@@ -357,6 +357,7 @@ class Sim:
         self.geometry: BatchPlant | WallBatch = (
             self.plant if n <= PYMUNK_QUERIES_UP_TO and not _kernels.NUMBA else self.walls
         )
+        task.bind_robot(base)
         specs = task.sonar_specs(base)
         k = config.sensor_noise
         if k != 1.0:

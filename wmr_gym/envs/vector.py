@@ -1,7 +1,7 @@
 """Native vector envs: N robots stepped together, on the same task code as the single env.
 
-``gym.make_vec("WMRWallFollow-v0", num_envs=256, vectorization_mode="vector_entry_point")``
-(or ``"WMRPointToPose-v0"``) returns a :class:`WMRVectorEnv`: a
+``gym.make_vec("WMRWallFollow-v1", num_envs=256, vectorization_mode="vector_entry_point")``
+(or ``"WMRPointToPose-v1"``) returns a :class:`WMRVectorEnv`: a
 ``gymnasium.vector.VectorEnv`` whose N sub-envs live in one pymunk ``Space``
 (:class:`~wmr_gym.plant.BatchPlant`), with dynamics, sensors, rewards and resets computed for
 all of them at once in NumPy. It follows Gymnasium 1.x's conventions:
@@ -354,12 +354,12 @@ class WMRGoalVectorEnv(GoalMethods, WMRVectorEnv):
 
 
 class WMRWallFollowVectorEnv(WMRVectorEnv):
-    """``WMRWallFollow-v0`` for N robots (see :class:`~wmr_gym.envs.wall_follow.WMRWallFollowEnv`)."""
+    """``WMRWallFollow-v1`` for N robots (see :class:`~wmr_gym.envs.wall_follow.WMRWallFollowEnv`)."""
 
     task_class = WallFollowTask
 
 
 class WMRPointToPoseVectorEnv(WMRVectorEnv):
-    """``WMRPointToPose-v0`` for N robots (see :class:`~wmr_gym.envs.point_to_pose.WMRPointToPoseEnv`)."""
+    """``WMRPointToPose-v1`` for N robots (see :class:`~wmr_gym.envs.point_to_pose.WMRPointToPoseEnv`)."""
 
     task_class = PointToPoseTask

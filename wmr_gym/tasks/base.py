@@ -271,6 +271,11 @@ class Task(ABC):
         self.reward_weights: dict[str, float] = dict(self.REWARD_WEIGHTS)
 
     # --- episode --------------------------------------------------------------------------------
+    def bind_robot(self, params: RobotParams) -> None:
+        """Called once by the Sim with the robot's nominal parameters (its body size), before
+        any episode is drawn. Nothing by default."""
+        return None
+
     def sonar_specs(self, params: RobotParams) -> tuple[SonarSpec, ...]:
         """The sonars this task's robot carries (none by default)."""
         return ()

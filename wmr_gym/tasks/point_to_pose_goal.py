@@ -1,4 +1,4 @@
-"""Point to pose as a goal-conditioned task: ``WMRPointToPoseGoal-v0`` (see
+"""Point to pose as a goal-conditioned task: ``WMRPointToPoseGoal-v1`` (see
 :class:`PointToPoseGoalTask`)."""
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ REWARD_TYPES = ("sparse", "dense")
 STOP_SPEED_M_PER_S = 0.1
 STOP_YAW_RATE_RAD_PER_S = 0.2
 
-_DOC = """Point to pose as a goal-conditioned task: ``WMRPointToPoseGoal-v0`` (Gymnasium-Robotics'
+_DOC = """Point to pose as a goal-conditioned task: ``WMRPointToPoseGoal-v1`` (Gymnasium-Robotics'
 ``GoalEnv`` convention, for SB3's ``HerReplayBuffer``).
 
-Same episodes as ``WMRPointToPose-v0`` (the flat task's :meth:`draw_episode`: same seed, same
+Same episodes as ``WMRPointToPose-v1`` (the flat task's :meth:`draw_episode`: same seed, same
 start, goal, load and domain randomisation), same plant and options; what differs is the
 observation, the reward and the episode end.
 

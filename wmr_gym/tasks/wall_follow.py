@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..params import RobotParams
+from ..params import THESIS_PARAMS, RobotParams
 from ..sensors import SonarSpec, left_pair_specs, wall_geometry_from_pair
 from ..world import (
     PathTracker,
@@ -54,6 +54,9 @@ SONAR_OPTION_FIELDS = frozenset(f.name for f in dataclasses.fields(SonarSpec)) -
 
 #: The most rays a sonar's cone may cast (each is a ray cast per reading).
 MAX_SONAR_RAYS = 64
+#: Gap (m) a random start leaves at least between the body and the followed wall (v1; v0 could
+#: start touching it, e.g. seed 197).
+START_CLEARANCE_M = 0.05
 
 
 def check_sonar_option(values: dict[str, Any]) -> dict[str, Any]:
@@ -161,6 +164,8 @@ class WallFollowTask(Task):
         self.goal_progress_m = finite_option("goal_progress_m", goal_progress_m, 0.1, 1e4)
         self.sonar_spacing_m = finite_option("sonar_spacing_m", sonar_spacing_m, 0.05, 1.6)
         self.tracker = TrackerBatch(n)
+        #: the body's half length and half width (m), from bind_robot (Table 1's until then)
+        self.body_half_m = (THESIS_PARAMS.half_length_m, THESIS_PARAMS.half_track_m)
         self.reference_m = np.full(n, self.default_reference_m)
         self.goal_y = np.full(n, np.nan)  # thesis cases: the goal's y on the reference line
         self.s0 = np.zeros(n)
@@ -213,9 +218,18 @@ class WallFollowTask(Task):
         (ax, ay), (dx, dy) = tr.a[i], tr.d[i] / tr.length[i]
         # the wall is on the left: the robot stands to the right of the direction of travel
         off = 0.5 * world.wall_thickness_m + reference_m + rng.uniform(-0.5, 0.5)
+        tilt = rng.uniform(-1, 1) * math.radians(20)
+        # never touching the wall at the start (v1): the body's half-extent towards the wall
+        # at this tilt, plus START_CLEARANCE_M
+        hl, hw = self.body_half_m
+        reach = hw * math.cos(tilt) + hl * abs(math.sin(tilt))
+        off = max(off, 0.5 * world.wall_thickness_m + reach + START_CLEARANCE_M)
         x, y = ax + t * dx + off * dy, ay + t * dy - off * dx
-        th = math.atan2(dy, dx) + rng.uniform(-1, 1) * math.radians(20)
+        th = math.atan2(dy, dx) + tilt
         return (float(x), float(y), float(th))
+
+    def bind_robot(self, params: RobotParams) -> None:
+        self.body_half_m = (params.half_length_m, params.half_track_m)
 
     def begin(self, i: int, episode: Episode, sim: Sim) -> None:
         world = episode.world
