@@ -1,0 +1,126 @@
+"""agents.train_rllib: PPO on Ray RLlib (new API stack), env runners as Ray actors.
+
+The Ray tests start a local Ray instance of 2 CPUs (one per env runner) and skip only when Ray
+RLlib is not installed (it lives in its own venv in CI: it pins an older gymnasium)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from agents import train_rllib
+from agents.common import load_hyperparams
+
+SMALL = ["--train-batch-size", "256", "--minibatch-size", "128", "--num-epochs", "1"]
+
+
+def test_hyperparams_translate_from_the_sb3_entry():
+    hp = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRWallFollow-v0"))
+    raw = load_hyperparams("ppo", "WMRWallFollow-v0")
+    assert hp["train_batch_size_per_learner"] == raw["n_steps"] * raw["n_envs"]
+    assert hp["minibatch_size"] == raw["batch_size"]
+    assert hp["gamma"] == raw["gamma"] and hp["lambda_"] == raw["gae_lambda"]
+    assert hp["fcnet_hiddens"] == [64, 64] and hp["log_std_init"] == -2.3
+    assert hp["norm_obs"] is True
+
+
+def test_hyperparams_rllib_cannot_take_are_named():
+    with pytest.raises(ValueError, match="learning_rate"):
+        train_rllib.translate_hyperparams({"learning_rate": "lin_3e-4"})
+    with pytest.raises(ValueError, match="net_arch"):
+        train_rllib.translate_hyperparams(
+            {"policy_kwargs": "dict(net_arch=dict(pi=[64], vf=[128]))"}
+        )
+
+
+def test_rllib_id_makes_workers_import_the_package():
+    assert train_rllib.rllib_id("WMRWallFollow-v0") == "wmr_gym:WMRWallFollow-v0"
+    assert train_rllib.rllib_id("wmr_gym:WMRPointToPose-v0") == "wmr_gym:WMRPointToPose-v0"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--env", "CartPole-v1"], "not a wmr_gym env"),
+        (["--env", "WMRWallFollow-v0", "--env-kwargs", "no_such_option:1"], "no_such_option"),
+        (["--env", "WMRWallFollow-v0", "--minibatch-size", "999", "--train-batch-size", "8"], "minibatch"),
+    ],
+)
+def test_bad_input_fails_before_ray_starts(argv, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        train_rllib.main([*argv, "-f", str(tmp_path)])
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray")
+    pytest.importorskip("ray.rllib")
+    if ray.is_initialized():
+        ray.shutdown()
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.mark.slow
+def test_one_iteration_with_two_env_runners_as_a_user_runs_it(local_ray, tmp_path):
+    rows = train_rllib.main(
+        ["--env", "WMRWallFollow-v0", "--iterations", "1", "--num-env-runners", "2"]
+        + ["--num-envs-per-env-runner", "2", "-f", str(tmp_path), *SMALL]
+    )
+    run = tmp_path / "ppo_rllib" / "WMRWallFollow-v0_1"
+    assert len(rows) == 1 and rows[0]["iteration"] == 1
+    assert rows[0]["env_steps"] >= 256 and rows[0]["timesteps_per_s"] > 0
+    lines = (run / "progress.jsonl").read_text().splitlines()
+    assert [json.loads(line) for line in lines] == rows
+    config = json.loads((run / "config.json").read_text())
+    assert config["num_env_runners"] == 2 and config["vectorize_mode"] == "vector_entry_point"
+    assert (run / "checkpoint" / "rllib_checkpoint.json").is_file()
+
+
+@pytest.mark.slow
+def test_env_runners_are_actors_on_the_native_vector_env_and_ppo_learns(local_ray):
+    """Both ids' envs are made in the actors (their own processes) as the package's native
+    vector env; the free log std reaches them; one iteration samples the batch from both
+    actors and changes the policy's weights."""
+    from ray.rllib.core import DEFAULT_MODULE_ID
+
+    hp = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRPointToPose-v0"))
+    hp.update(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
+    algo = train_rllib.build_config(
+        "WMRPointToPose-v0", hp, num_env_runners=2, num_envs_per_env_runner=3, seed=1
+    ).build_algo()
+    try:
+        train_rllib.set_log_std(algo, hp["log_std_init"])
+
+        def describe(runner):
+            log_std = runner.module.pi.log_std.detach().numpy().copy()
+            return os.getpid(), type(runner.env.unwrapped).__name__, runner.num_envs, log_std
+
+        seen = algo.env_runner_group.foreach_env_runner(describe, local_env_runner=False)
+        assert len({pid for pid, *_ in seen}) == 2 and os.getpid() not in {s[0] for s in seen}
+        for _, cls, n, log_std in seen:
+            assert cls == "WMRPointToPoseVectorEnv" and n == 3
+            np.testing.assert_allclose(log_std, -2.3, rtol=1e-6)
+
+        def weights():
+            module = algo.learner_group._learner.module[DEFAULT_MODULE_ID]
+            return {k: v.detach().clone().numpy() for k, v in module.state_dict().items()}
+
+        before = weights()
+        result = algo.train()
+        after = weights()
+        stepped = algo.env_runner_group.foreach_env_runner(  # steps into each robot's episode
+            lambda r: int(r.env.unwrapped._elapsed.sum()), local_env_runner=False
+        )
+        assert len(stepped) == 2 and all(s > 0 for s in stepped), stepped
+        assert result["env_runners"]["num_env_steps_sampled"] >= 256
+        assert any(not np.array_equal(before[k], after[k]) for k in before)
+    finally:
+        algo.stop()
