@@ -47,24 +47,103 @@ def write_gif(env_id: str, policy, seed: int, path: Path, env_kwargs: dict | Non
     imageio.mimsave(path, frames[::2], duration=2 * env.unwrapped.control_dt, loop=0)
 
 
-def plot_trajectories(records, path: Path, title: str) -> None:
+def _scenery(records, env_kwargs: dict | None) -> list:
+    """Each record's walls, reference line and goal, rebuilt by resetting the env with the
+    record's seed (``None`` where the rebuilt start is not the recorded one: other options)."""
+    out: list = []
+    envs: dict = {}
+    for r in records:
+        if r.env not in envs:
+            envs[r.env] = gym.make(r.env, **(env_kwargs or {}))
+        _, info = envs[r.env].reset(seed=r.seed)
+        start = r.trajectory[0] if r.trajectory else ()
+        if not all(
+            math.isclose(a, b, abs_tol=1e-9) for a, b in zip(info["pose"], start, strict=True)
+        ):
+            out.append(None)
+            continue
+        sim = envs[r.env].unwrapped.sim
+        overlay = sim.task.overlay(0, sim)
+        walls = tuple((tuple(a), tuple(b)) for a, b in sim.worlds[0].walls)
+        out.append((walls, tuple(map(tuple, overlay.polyline or ())), overlay.goal))
+    for env in envs.values():
+        env.close()
+    return out
+
+
+#: at most this many episodes get a panel each when their walls differ
+MAX_PANELS = 16
+
+
+def plot_trajectories(records, path: Path, title: str, env_kwargs: dict | None = None) -> None:
+    """The episodes' paths (green: success, red: failure) over their walls (grey), reference
+    lines (dashed) and goal poses (arrows), in metres: one panel for episodes in the same walls,
+    one panel per episode (the first :data:`MAX_PANELS`) when the walls differ by episode."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
-    fig, ax = plt.subplots(figsize=(6, 6))
-    for r in records:
-        xy = [(p[0], p[1]) for p in r.trajectory]
-        if xy:
-            xs, ys = zip(*xy, strict=True)
-            ax.plot(xs, ys, "-", lw=1, color="tab:green" if r.success else "tab:red", alpha=0.6)
-            ax.plot(xs[0], ys[0], "k.", ms=3)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title + " (green: success, red: failure)")
-    fig.tight_layout()
+    scenery = _scenery(records, env_kwargs)
+    shared = len({sc[0] for sc in scenery if sc is not None}) <= 1
+    panels = [list(range(len(records)))] if shared else [[i] for i in range(len(records))]
+    panels = panels[:MAX_PANELS]
+    cols = math.ceil(math.sqrt(len(panels)))
+    rows = math.ceil(len(panels) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.4, 6.4), squeeze=False)
+    for ax in axes.flat[len(panels) :]:
+        ax.set_visible(False)
+    for ax, members in zip(axes.flat, panels, strict=False):
+        for k, i in enumerate(members):
+            sc, r = scenery[i], records[i]
+            if sc is not None and (k == 0 or not shared):
+                for a, b in sc[0]:
+                    ax.plot([a[0], b[0]], [a[1], b[1]], "-", lw=2.5, color="0.35")
+            if sc is not None and sc[1]:
+                ax.plot(*zip(*sc[1], strict=True), "--", lw=0.7, color="0.55")
+            if sc is not None and sc[2] is not None:
+                gx, gy, gth = sc[2]
+                ax.annotate(
+                    "",
+                    (gx + 0.4 * math.cos(gth), gy + 0.4 * math.sin(gth)),
+                    (gx, gy),
+                    arrowprops={"arrowstyle": "->", "color": "tab:blue", "lw": 1.2},
+                )
+            xy = [(p[0], p[1]) for p in r.trajectory]
+            if xy:
+                xs, ys = zip(*xy, strict=True)
+                ok = "tab:green" if r.success else "tab:red"
+                ax.plot(xs, ys, "-", lw=1, color=ok, alpha=0.7)
+                ax.plot(xs[0], ys[0], "k.", ms=3)
+        ax.set_aspect("equal")
+        if shared:
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+        else:
+            ax.set_title(f"seed {records[members[0]].seed}", fontsize=7, pad=2)
+            ax.tick_params(labelsize=6)
+    handles = [
+        Line2D([], [], color="tab:green", label="success"),
+        Line2D([], [], color="tab:red", label="failure"),
+        Line2D([], [], color="k", marker=".", ls="", label="start"),
+        Line2D([], [], color="0.35", lw=2.5, label="wall"),
+        Line2D([], [], color="0.55", ls="--", label="reference line"),
+        Line2D([], [], color="tab:blue", label="goal pose (arrow)"),
+    ]
+    kinds = {
+        "wall": any(sc and sc[0] for sc in scenery),
+        "reference line": any(sc and sc[1] for sc in scenery),
+    }
+    kinds["goal pose (arrow)"] = any(sc and sc[2] is not None for sc in scenery)
+    handles = [h for h in handles if kinds.get(h.get_label(), True)]
+    n_ok = sum(r.success for r in records)
+    head = f"{title}\n{n_ok} of {len(records)} episodes successful"
+    if not shared:
+        head += f"; axes in m{'' if len(records) <= MAX_PANELS else f', first {MAX_PANELS} shown'}"
+    fig.suptitle(head, fontsize=10)
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

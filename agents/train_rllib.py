@@ -347,6 +347,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("-f", "--log-folder", default="logs")
     ap.add_argument("-conf", "--conf-file", default=None, help="hyperparameter yml (default ours)")
     ap.add_argument("--env-kwargs", nargs="+", action=_StoreDict, default={}, metavar="KEY:VALUE")
+    ap.add_argument(
+        "--num-threads", type=int_at_least(1), default=None, help="torch threads of the learner"
+    )
     ap.add_argument("--checkpoint-freq", type=int_at_least(1), default=10, help="iterations")
     return ap.parse_args(argv)
 
@@ -412,6 +415,10 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     total = args.n_timesteps or hp["n_timesteps"]
     iterations = args.iterations or math.ceil(total / hp["train_batch_size_per_learner"])
 
+    if args.num_threads is not None:
+        import torch
+
+        torch.set_num_threads(args.num_threads)
     init_ray(args.address, args.num_cpus)
     config = build_config(
         env_id,
@@ -440,7 +447,10 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     }
     (run / "config.json").write_text(json.dumps(settings, indent=2) + "\n")
     (run / "command.txt").write_text(
-        shlex.join([sys.executable, "-m", "agents.train_rllib", *(sys.argv[1:] if argv is None else argv)]) + "\n"
+        shlex.join(
+            [sys.executable, "-m", "agents.train_rllib", *(sys.argv[1:] if argv is None else argv)]
+        )
+        + "\n"
     )
     print(
         f"training PPO (RLlib) on {env_id}: {runners} env runner(s) x {per_runner} env(s) "

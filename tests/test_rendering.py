@@ -1,6 +1,7 @@
 """Rendering has no side effects on other envs or on the process (issue 12, item 8)."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -70,3 +71,167 @@ def test_rgb_array_frames_do_not_depend_on_a_human_env_being_open():
     h.close()
     np.testing.assert_array_equal(r.render(), before)
     r.close()
+
+
+# --- what the frame shows: scale bar, time, torque bars (issue 14, item 4) -------------------
+from dataclasses import replace  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
+
+from wmr_gym import rendering  # noqa: E402
+
+LIMIT = 30.0
+
+
+def _scene(env_id="WMRWallFollow-v0", **changes):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    scene = env.unwrapped.sim.scene(0)
+    env.close()
+    return replace(scene, **changes)
+
+
+def _draw(scene):
+    r = rendering.Renderer("rgb_array", 20)
+    return r.draw(scene), r
+
+
+def _runs(frame, colour, top=90):
+    """Per row of the top ``top`` rows: (first x, last x) of the pixels of ``colour``."""
+    mask = np.all(frame[:top] == colour, axis=-1)
+    return {
+        int(y): (int(xs[0]), int(xs[-1]))
+        for y in range(top)
+        if (xs := np.flatnonzero(mask[y])).size
+    }
+
+
+def _bars(frame, colour):
+    """The torque bars of ``colour`` as (top row, first x, last x), top to bottom."""
+    rows = _runs(frame, colour)
+    bars, last = [], None
+    for y in sorted(rows):
+        if last is None or y != last + 1:
+            bars.append((y, *rows[y]))
+        last = y
+    return bars
+
+
+def test_torque_bars_grow_with_the_torque_and_point_its_way():
+    frame, _ = _draw(_scene(torque_nm=(0.0, 0.0), torque_limit_nm=LIMIT))
+    assert _bars(frame, rendering.TORQUE) == [] and _bars(frame, rendering.TORQUE_AT_LIMIT) == []
+    frame, _ = _draw(_scene(torque_nm=(15.0, -7.5), torque_limit_nm=LIMIT))
+    (y_l, l0, l1), (y_r, r0, r1) = _bars(frame, rendering.TORQUE)
+    assert y_l < y_r  # left wheel above right
+    assert (
+        l0 == r1 + 2
+    )  # both start at the zero mark: left grows to the right (+), right to the left (-)
+    assert (l1 - l0 + 1) == pytest.approx(2 * (r1 - r0 + 1), abs=1)  # 15 vs 7.5 N m
+    assert _bars(frame, rendering.TORQUE_AT_LIMIT) == []
+    half = l1 - l0 + 1
+    frame, _ = _draw(_scene(torque_nm=(-LIMIT, 45.0), torque_limit_nm=LIMIT))
+    (_, a0, a1), (_, b0, b1) = _bars(frame, rendering.TORQUE_AT_LIMIT)
+    assert _bars(frame, rendering.TORQUE) == []  # at (or past) the limit: the red colour
+    assert a1 - a0 + 1 == b1 - b0 + 1 == pytest.approx(2 * half, abs=1)  # full; 45 is clipped
+    assert a1 + 2 == b0 == l0  # -30 to the left of zero, +45 to the right
+
+
+def test_env_frames_show_the_motor_torques_the_info_reports():
+    env = gym.make("WMRWallFollow-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.8, -0.4], dtype=np.float32))
+    left, right = info["motor_torque"]
+    assert left > 0 > right and not info["saturated"].any()
+    (_, l0, l1), (_, r0, r1) = _bars(env.render(), rendering.TORQUE)
+    assert (l1 - l0 + 1) / (r1 - r0 + 1) == pytest.approx(left / -right, rel=0.05)
+    _, _, _, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+    assert info["saturated"].all()
+    assert len(_bars(env.render(), rendering.TORQUE_AT_LIMIT)) == 2
+    env.close()
+
+
+def test_time_label_shows_where_it_says_and_nowhere_else():
+    a, _ = _draw(_scene(time_s=1.0))
+    b, _ = _draw(_scene(time_s=12.35))
+    none, _ = _draw(_scene(time_s=None))
+    ys, xs = np.nonzero(np.any(a != b, axis=-1))
+    assert ys.size > 20  # the digits differ
+    assert ys.max() < 40 and xs.max() < rendering.SIZE // 3  # top left, nothing else moved
+    assert np.any(a != none)
+
+
+def test_scale_bar_is_as_long_as_the_metres_it_names():
+    # one 2 m wall, far from the robot: its drawn length is the frame's own metre
+    world = SimpleNamespace(walls=[((0.0, 0.0), (2.0, 0.0))], wall_thickness_m=0.05)
+    scene = _scene(world=world, trail_true=[], trail_est=[], sonars=(), pose=(1.0, 3.0, 0.0))
+    scene = replace(scene, overlay=replace(scene.overlay, frame=(0.0, 0.0, 6.0, 4.0)))
+    frame, r = _draw(scene)
+    wall = np.all(frame[80:-50] == rendering.WALL, axis=-1)  # not the HUD's lettering
+    wall_px = np.ptp(np.nonzero(wall)[1]) + 1
+    px_per_m = wall_px / 2.0
+    ink = np.all(frame[-40:] == rendering.HUD_INK, axis=-1)
+    bar_px = max(np.count_nonzero(row) for row in ink)  # the bar is the longest ink row
+    assert r.scale_bar_m in rendering.SCALE_BAR_M
+    assert bar_px == pytest.approx(r.scale_bar_m * px_per_m, abs=2)
+    assert rendering.SIZE / 10 <= bar_px <= rendering.SIZE / 4
+
+
+def _read_xwd(path):
+    """An XWD screen dump (``xwd -root``) as an (H, W, 3) uint8 array."""
+    raw = Path(path).read_bytes()
+    h = [int(v) for v in np.frombuffer(raw[:100], dtype=">u4")]
+    header_size, width, height, byte_order, bpp, bpl = h[0], h[4], h[5], h[7], h[11], h[12]
+    masks, ncolors = h[14:17], h[19]
+    assert bpp in (24, 32), f"expected a 24- or 32-bit screen dump, got {bpp}"
+    start = header_size + 12 * ncolors
+    rows = np.frombuffer(raw[start : start + bpl * height], dtype=np.uint8).reshape(height, bpl)
+    b = rows[:, : width * (bpp // 8)].reshape(height, width, bpp // 8).astype(np.uint32)
+    if byte_order == 0:  # LSBFirst
+        b = b[..., ::-1]
+    px = np.zeros((height, width), dtype=np.uint32)
+    for k in range(b.shape[-1]):
+        px = (px << 8) | b[..., k]
+    channels = []
+    for m in masks:
+        shift = (m & -m).bit_length() - 1
+        channels.append(((px & m) >> shift).astype(np.uint8))
+    return np.stack(channels, axis=-1)
+
+
+@pytest.mark.skipif(
+    not (shutil.which("xvfb-run") and shutil.which("xwd")),
+    reason="needs Xvfb and xwd (CI installs them)",
+)
+def test_human_window_is_a_real_window_on_an_x_display(tmp_path):
+    code = (
+        "import subprocess, sys, numpy as np, gymnasium as gym, pygame, wmr_gym\n"
+        "env = gym.make('WMRPointToPose-v0', render_mode='human')\n"
+        "env.reset(seed=0)\n"
+        "for _ in range(5):\n"
+        "    env.step(np.array([0.5, 0.2], dtype=np.float32))\n"
+        "surf = env.unwrapped._renderer.surf\n"
+        "np.save(sys.argv[1] + '/frame.npy', np.transpose(pygame.surfarray.array3d(surf), (1, 0, 2)))\n"
+        "subprocess.run(['xwd', '-root', '-silent', '-out', sys.argv[1] + '/screen.xwd'], check=True)\n"
+        "print(pygame.display.get_driver(), pygame.display.get_surface().get_size())\n"
+        "env.close()\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("SDL_VIDEODRIVER", "DISPLAY")}
+    env["PYTHONPATH"] = str(ROOT)
+    proc = subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 800x700x24", sys.executable, "-c", code, str(tmp_path)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip().splitlines()[-1] == "x11 (640, 640)"
+    frame = np.load(tmp_path / "frame.npy")
+    screen = _read_xwd(tmp_path / "screen.xwd")
+    assert screen.shape == (700, 800, 3)
+    # the window is the part of the (black) root that is not black; it shows the env's frame
+    ys, xs = np.nonzero(np.any(screen != 0, axis=-1))
+    window = screen[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
+    assert window.shape == frame.shape
+    np.testing.assert_array_equal(window, frame)
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 10

@@ -46,7 +46,10 @@ def test_rllib_id_makes_workers_import_the_package():
     [
         (["--env", "CartPole-v1"], "not a wmr_gym env"),
         (["--env", "WMRWallFollow-v0", "--env-kwargs", "no_such_option:1"], "no_such_option"),
-        (["--env", "WMRWallFollow-v0", "--minibatch-size", "999", "--train-batch-size", "8"], "minibatch"),
+        (
+            ["--env", "WMRWallFollow-v0", "--minibatch-size", "999", "--train-batch-size", "8"],
+            "minibatch",
+        ),
     ],
 )
 def test_bad_input_fails_before_ray_starts(argv, message, tmp_path, capsys):

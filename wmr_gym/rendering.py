@@ -2,7 +2,10 @@
 
 Draws walls, the robot body with its driven wheels and castors, sonar beams and echoes, the goal
 pose or the reference line (what the task's :class:`~wmr_gym.tasks.base.Overlay` says), and the
-true (blue) and dead-reckoned (orange) trails.
+true (blue) and dead-reckoned (orange) trails; over them, a scale bar (bottom left, a round length
+in metres), the episode's time (top left, seconds) and each driven wheel's motor torque as a bar
+against its limit (top right: left wheel ``L`` above right wheel ``R``, zero at the middle, full
+length at the limit, positive to the right; red when the wheel is at the limit).
 
 pygame has one display per process. Human-mode renderers share it: each draws into its own
 surface and shows it in the one window; the display is shut down when the last human-mode
@@ -30,6 +33,15 @@ TRUE_TRAIL = (40, 90, 220)
 EST_TRAIL = (240, 140, 30)
 BEAM = (200, 60, 60)
 GOAL = (30, 160, 60)
+HUD_BG = (255, 255, 255)
+HUD_INK = (20, 20, 20)
+HUD_EDGE = (150, 150, 150)
+TORQUE = (70, 90, 200)
+TORQUE_AT_LIMIT = (215, 40, 40)
+#: the torque bars: each half (the zero mark to the limit) is this many pixels long
+TORQUE_HALF_PX = 80
+#: scale bar lengths (m) the renderer chooses from: the longest that fits in a quarter frame
+SCALE_BAR_M = (0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 2.5, 5.0, 10.0, 20.0, 50.0)
 
 
 @dataclass(frozen=True)
@@ -43,6 +55,9 @@ class Scene:
     trail_est: list[tuple[float, float]]
     sonars: tuple[tuple[Any, float, tuple[float, float] | None], ...]  # spec, range m, echo
     overlay: Any  # wmr_gym.tasks.base.Overlay
+    time_s: float | None = None  # the episode's time
+    torque_nm: tuple[float, float] | None = None  # motor torques, (left, right) as the action
+    torque_limit_nm: float | None = None
 
 
 _HUMAN_RENDERERS: weakref.WeakSet = weakref.WeakSet()  # open human renderers sharing the display
@@ -66,6 +81,10 @@ class Renderer:
             self.clock = pygame.time.Clock()
         self.surf = pygame.Surface((SIZE, SIZE))
         self._view: Any = None
+        pygame.font.init()  # no display needed
+        self.font = pygame.font.Font(None, 20)
+        #: the scale bar of the last frame, in metres
+        self.scale_bar_m: float | None = None
 
     def _fit(self, scene: Scene) -> None:
         xmin, ymin, xmax, ymax = scene.overlay.frame
@@ -92,6 +111,7 @@ class Renderer:
             if len(trail) > 1:
                 pg.draw.lines(s, col, False, [self._px(*p) for p in trail[-2000:]], 2)
         self._robot(scene)
+        self._hud(scene)
         if self.mode == "human":
             if not self._open or not pg.display.get_init() or pg.display.get_surface() is None:
                 self._attach_display()  # after close(), or if someone else shut the display
@@ -155,6 +175,55 @@ class Renderer:
                 pg.draw.line(self.surf, BEAM, origin, world(bx, by), 1)
             if echo is not None:
                 pg.draw.circle(self.surf, BEAM, self._px(*echo), 4)
+
+    def _label(self, text: str, at: tuple[int, int], anchor: str = "topleft") -> Any:
+        img = self.font.render(text, True, HUD_INK)
+        rect = img.get_rect(**{anchor: at})
+        self.surf.blit(img, rect)
+        return rect
+
+    def _panel(self, rect: Any) -> None:
+        self.pg.draw.rect(self.surf, HUD_BG, rect.inflate(8, 6))
+        self.pg.draw.rect(self.surf, HUD_EDGE, rect.inflate(8, 6), 1)
+
+    def _hud(self, scene: Scene) -> None:
+        """Scale bar, time and torque bars (see the module docstring)."""
+        pg, s, k = self.pg, self.surf, self._view[2]
+        fits = [m for m in SCALE_BAR_M if m * k <= SIZE / 4]
+        self.scale_bar_m = bar_m = fits[-1] if fits else SCALE_BAR_M[0]
+        n = int(round(bar_m * k))
+        x0, y0 = 16, SIZE - 16
+        label = f"{bar_m:g} m"
+        self._panel(pg.Rect(x0, y0 - 24, max(n, self.font.size(label)[0]), 28))
+        pg.draw.line(s, HUD_INK, (x0, y0), (x0 + n - 1, y0), 3)
+        for x in (x0, x0 + n - 1):
+            pg.draw.line(s, HUD_INK, (x, y0 - 6), (x, y0), 1)
+        self._label(label, (x0, y0 - 8), "bottomleft")
+        if scene.time_s is not None:
+            text = f"t = {scene.time_s:.2f} s"
+            self._panel(pg.Rect((12, 10), self.font.size(text)))
+            self._label(text, (12, 10))
+        if scene.torque_nm is None or scene.torque_limit_nm is None:
+            return
+        lim = scene.torque_limit_nm
+        title = f"torque (limit {lim:g} N m)"
+        width = 2 * TORQUE_HALF_PX + 18
+        self._panel(pg.Rect(SIZE - 12 - width, 10, width, 58))
+        self._label(title, (SIZE - 12 - width // 2, 10), "midtop")
+        mid = SIZE - 12 - TORQUE_HALF_PX
+        for row, (name, tau) in enumerate(zip(("L", "R"), scene.torque_nm, strict=True)):
+            y = 32 + 18 * row
+            self._label(name, (SIZE - 12 - width, y + 6), "midleft")
+            track = pg.Rect(mid - TORQUE_HALF_PX, y, 2 * TORQUE_HALF_PX, 12)
+            pg.draw.rect(s, BG, track)
+            pg.draw.rect(s, HUD_EDGE, track, 1)
+            frac = max(-1.0, min(1.0, tau / lim))
+            fill = int(round(abs(frac) * (TORQUE_HALF_PX - 1)))  # pixels beside the zero mark
+            if fill:
+                at_limit = abs(tau) >= lim * (1 - 1e-9)
+                x = mid + 1 if frac > 0 else mid - fill
+                pg.draw.rect(s, TORQUE_AT_LIMIT if at_limit else TORQUE, (x, y + 1, fill, 10))
+            pg.draw.line(s, HUD_INK, (mid, y - 2), (mid, y + 13), 1)  # zero
 
     def _attach_display(self) -> None:
         pg = self.pg

@@ -451,6 +451,7 @@ class Sim:
                 for k, spec in enumerate(self.sonars.specs)
             )
         x, y, th = self.plant.pose[i]
+        left, right = action_order(self.plant.applied_torque_nm[i])
         return Scene(
             world=self.worlds[i],
             params=self.params[i],
@@ -459,4 +460,7 @@ class Sim:
             trail_est=self.trail_est[i],
             sonars=sonars,
             overlay=self.task.overlay(i, self),
+            time_s=float(self.plant.time_s[i]),
+            torque_nm=(float(left), float(right)),
+            torque_limit_nm=self.config.torque_limit_nm,
         )
