@@ -6,10 +6,10 @@
 For each runner count, builds the PPO of ``agents.train_rllib`` (ppo.yml's batch of n_steps x
 n_envs env steps per iteration, the native vector env in each runner, ``--total-envs`` robots
 split over the runners), runs one warm-up iteration (actor start-up, first resets), then
-``--iterations`` timed ones, and prints per runner count the median over the timed iterations of:
-timesteps/s of a whole iteration (sampling and the PPO update, what training gets), sampling
-timesteps/s (env steps over RLlib's env-runner sampling timer) and the learner's update time.
-It prints the machine (CPUs, load average, Python, Ray) beside the table: on a shared machine
+``--iterations`` timed ones, and prints per runner count the timesteps/s of a whole iteration
+(env steps sampled over the iteration's wall time: sampling and the PPO update, what training
+gets): the median and the range over the timed iterations. (RLlib's own timers are moving
+averages that carry the warm-up, so they are not used.) It prints the machine (CPUs, load average, Python, Ray) beside the table: on a shared machine
 the figures move with the load.
 """
 
@@ -46,15 +46,7 @@ def measure(
             result = algo.train()
             wall = time.perf_counter() - t0
             steps = int(result["env_runners"]["num_env_steps_sampled"])
-            timers = result.get("timers", {})
-            rows.append(
-                {
-                    "steps": steps,
-                    "wall_s": wall,
-                    "sample_s": float(timers.get("env_runner_sampling_timer", float("nan"))),
-                    "learn_s": float(timers.get("learner_update_timer", float("nan"))),
-                }
-            )
+            rows.append({"steps": steps, "wall_s": wall})
     finally:
         algo.stop()
     return {
@@ -62,9 +54,8 @@ def measure(
         "envs_per_runner": per_runner,
         "batch": hp["train_batch_size_per_learner"],
         "iterations": rows,
-        "timesteps_per_s": statistics.median(r["steps"] / r["wall_s"] for r in rows),
-        "sampling_timesteps_per_s": statistics.median(r["steps"] / r["sample_s"] for r in rows),
-        "learner_update_s": statistics.median(r["learn_s"] for r in rows),
+        "timesteps_per_s": statistics.median(rates := [r["steps"] / r["wall_s"] for r in rows]),
+        "timesteps_per_s_range": (min(rates), max(rates)),
     }
 
 
@@ -101,12 +92,12 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     machine["load_average_after"] = os.getloadavg()
     print(f"\nRay RLlib PPO on {args.env}, {args.iterations} timed iterations each (median):")
     print(f"machine: {machine}")
-    print("runners  envs/runner  batch  timesteps/s  sampling timesteps/s  learner update s")
+    print("runners  envs/runner  batch  timesteps/s (median)  range")
     for r in results:
+        lo, hi = r["timesteps_per_s_range"]
         print(
             f"{r['runners']:7d}  {r['envs_per_runner']:11d}  {r['batch']:5d}  "
-            f"{r['timesteps_per_s']:11.0f}  {r['sampling_timesteps_per_s']:20.0f}  "
-            f"{r['learner_update_s']:16.2f}"
+            f"{r['timesteps_per_s']:20.0f}  {lo:.0f}-{hi:.0f}"
         )
     if args.json:
         with open(args.json, "w") as f:

@@ -4,7 +4,8 @@
 ``WMRPointToPoseGoal-v0`` (``Dict`` observations, ``compute_reward``) with string entry points,
 for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
 (N robots in one native vector env); nothing heavy (pymunk, pygame) is imported until an env is
-made. :func:`register_task` registers a new task the same way.
+made. :func:`register_task` registers a new task the same way. Every entry point is in
+:mod:`wmr_gym.envs.wmr_gym`, so ``gym.pprint_registry()`` lists the ids under ``wmr_gym``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ ENV_IDS = ("WMRWallFollow-v0", "WMRPointToPose-v0")
 GOAL_ENV_IDS = ("WMRPointToPoseGoal-v0",)
 #: Episode length of every registered id (control steps; 30 s at the default 20 Hz).
 MAX_EPISODE_STEPS = 600
+#: The module of every registered id's entry points (``gym.pprint_registry`` groups by it).
+ENTRY_POINTS = "wmr_gym.envs.wmr_gym"
 
 
 def register_task(
@@ -51,8 +54,8 @@ def register_task(
     kind = "Goal" if goal else ""
     register(
         id=env_id,
-        entry_point=f"wmr_gym.envs.base:WMR{kind}Env",
-        vector_entry_point=f"wmr_gym.envs.vector:WMR{kind}VectorEnv",
+        entry_point=f"{ENTRY_POINTS}:WMR{kind}Env",
+        vector_entry_point=f"{ENTRY_POINTS}:WMR{kind}VectorEnv",
         max_episode_steps=max_episode_steps,
         kwargs={"task": task, **kwargs},
     )
@@ -60,11 +63,10 @@ def register_task(
 
 for _id, _name in (("WMRWallFollow-v0", "WallFollow"), ("WMRPointToPose-v0", "PointToPose")):
     if _id not in registry:
-        _module = "wall_follow" if _name == "WallFollow" else "point_to_pose"
         register(
             id=_id,
-            entry_point=f"wmr_gym.envs.{_module}:WMR{_name}Env",
-            vector_entry_point=f"wmr_gym.envs.vector:WMR{_name}VectorEnv",
+            entry_point=f"{ENTRY_POINTS}:WMR{_name}Env",
+            vector_entry_point=f"{ENTRY_POINTS}:WMR{_name}VectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
         )
 
