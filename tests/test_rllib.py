@@ -60,10 +60,21 @@ def test_bad_input_fails_before_ray_starts(argv, message, tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
-@pytest.fixture(scope="module")
-def local_ray():
+def _import_ray():
+    """Ray, or a skip; with WMR_REQUIRE_RAY=1 (CI's Ray venv) a missing Ray is an error."""
+    if os.environ.get("WMR_REQUIRE_RAY") == "1":
+        import ray
+        import ray.rllib  # noqa: F401
+
+        return ray
     ray = pytest.importorskip("ray")
     pytest.importorskip("ray.rllib")
+    return ray
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = _import_ray()
     if ray.is_initialized():
         ray.shutdown()
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -127,3 +138,43 @@ def test_env_runners_are_actors_on_the_native_vector_env_and_ppo_learns(local_ra
         assert any(not np.array_equal(before[k], after[k]) for k in before)
     finally:
         algo.stop()
+
+
+@pytest.mark.slow
+def test_the_script_runs_unchanged_on_a_two_node_cluster(tmp_path, monkeypatch):
+    """Two Ray nodes (one CPU each) on this machine: the script, given the cluster's address,
+    places its two env runners on different nodes and trains."""
+    ray = _import_ray()
+    from ray.cluster_utils import Cluster
+    from ray.rllib.algorithms.algorithm import Algorithm
+
+    if ray.is_initialized():
+        ray.shutdown()
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
+    try:
+        cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        nodes: list[str] = []
+        train = Algorithm.train
+
+        def train_and_look(self):
+            result = train(self)
+            nodes.extend(
+                self.env_runner_group.foreach_env_runner(
+                    lambda r: ray.get_runtime_context().get_node_id(), local_env_runner=False
+                )
+            )
+            return result
+
+        monkeypatch.setattr(Algorithm, "train", train_and_look)
+        rows = train_rllib.main(
+            ["--env", "WMRPointToPose-v0", "--iterations", "1", "--num-env-runners", "2"]
+            + ["--num-envs-per-env-runner", "2", "-f", str(tmp_path), "--address", cluster.address]
+            + SMALL
+        )
+        assert rows[0]["env_steps"] >= 256
+        alive = {n["NodeID"] for n in ray.nodes() if n["Alive"]}
+        assert len(alive) == 2 and len(nodes) == 2 and set(nodes) == alive
+    finally:
+        ray.shutdown()
+        cluster.shutdown()
