@@ -37,7 +37,9 @@ fraction of steps at the torque limit), TensorBoard scalars of the same (when ``
 ``torch.utils.tensorboard`` is installed) and RLlib checkpoints in ``checkpoint/`` (every
 ``--checkpoint-freq`` iterations and at the end; ``Algorithm.from_checkpoint`` restores one).
 Timesteps/s is the env steps sampled in an iteration over its wall time (sampling and the PPO
-update together).
+update together). Ctrl-C saves the checkpoint and exits with 130. Every argument, the log folder
+and the env options (an env is made with them) are checked before Ray starts (a bad one: a
+one-line error, exit code 2).
 """
 
 from __future__ import annotations
@@ -475,6 +477,10 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
                             writer.add_scalar(f"wmr/{key}", value, row["env_steps_total"])
                 if it % args.checkpoint_freq == 0 and it < iterations:
                     algo.save_to_path(str((run / "checkpoint").resolve()))
+    except KeyboardInterrupt:
+        interrupted = True
+    else:
+        interrupted = False
     finally:
         algo.save_to_path(str((run / "checkpoint").resolve()))
         if writer is not None:
@@ -482,7 +488,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         algo.stop()
     steps = sum(r["env_steps"] for r in rows)
     wall = sum(r["time_s"] for r in rows)
-    print(f"{steps} env steps in {wall:.1f} s: {steps / wall:.0f} timesteps/s; saved {run}")
+    rate = f"{steps / wall:.0f} timesteps/s" if wall > 0 else "no iteration finished"
+    print(f"{steps} env steps in {wall:.1f} s: {rate}; saved {run}")
+    if interrupted:
+        print(f"interrupted after {len(rows)} iterations; the checkpoint is saved", file=sys.stderr)
+        raise SystemExit(130)
     return rows
 
 
