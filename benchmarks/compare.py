@@ -273,7 +273,7 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
             ax.set_xticks(x, [r["controller"] for r in sub], rotation=45, ha="right", fontsize=7)
             ax.set_xlabel("controller", fontsize=7)
             ax.set_ylabel(label, fontsize=7)
-            ax.set_title(env.replace("-v0", ""), fontsize=8)
+            ax.set_title(env.rsplit("-v", 1)[0], fontsize=8)
         for j in range(len(panels), ncol):
             axes[i, j].axis("off")
     handles = [plt.Rectangle((0, 0), 1, 1, color=colors[c]) for c in ctrls]

@@ -52,7 +52,7 @@ def trained(tmp_path_factory):
 
 def test_training_smoke_writes_a_complete_run(trained):
     tmp, proc = trained
-    run = tmp / "ppo" / "WMRPointToPose-v0_1"
+    run = tmp / "ppo" / "WMRPointToPose-v1_1"
     for f in (
         "config.yml",
         "args.yml",
@@ -75,7 +75,7 @@ def test_training_smoke_writes_a_complete_run(trained):
 
 def test_save_load_round_trip_acts_like_the_model(trained):
     tmp, _ = trained
-    path = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v1.zip"
+    path = tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip"
     pol = load_policy(path, env="WMRPointToPose-v1")
     assert pol.stats is not None and pol.stats.source.endswith("vecnormalize.npz")
     env = gym.make("WMRPointToPose-v1")
@@ -106,16 +106,16 @@ def test_save_load_round_trip_acts_like_the_model(trained):
 
 def test_resume_continues_the_timestep_count(trained):
     tmp, _ = trained
-    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v1.zip"
+    model = tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip"
     proc = _train(tmp, "-i", str(model))
     assert proc.returncode == 0, proc.stderr[-3000:]
-    summary = json.loads((tmp / "ppo" / "WMRPointToPose-v0_2" / "train_summary.json").read_text())
+    summary = json.loads((tmp / "ppo" / "WMRPointToPose-v1_2" / "train_summary.json").read_text())
     assert summary["num_timesteps"] == 1024
 
 
 def test_evaluate_cli_writes_json(trained, tmp_path):
     tmp, _ = trained
-    model = tmp / "ppo" / "WMRPointToPose-v0_1" / "WMRPointToPose-v1.zip"
+    model = tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip"
     out = tmp_path / "eval.json"
     proc = subprocess.run(
         [
@@ -193,7 +193,7 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
     proc = subprocess.Popen(
         cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    run = tmp_path / "ppo" / "WMRWallFollow-v0_1"
+    run = tmp_path / "ppo" / "WMRWallFollow-v1_1"
     try:
         # --checkpoint-minutes 0.02 (1.2 s): a wall-clock checkpoint comes although --save-freq
         # is never reached; interrupt once one is there (so training is well under way)
@@ -261,7 +261,7 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
         "n_epochs:2",
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    run = tmp_path / "ppo" / "WMRPointToPose-v0_1"
+    run = tmp_path / "ppo" / "WMRPointToPose-v1_1"
     bc = json.loads((run / "bc.json").read_text())
     assert bc["transitions"] == 600 and bc["mse"] < 0.05
     import yaml
@@ -328,7 +328,7 @@ def test_statistics_found_in_rl_zoo3_and_sb3_layouts(tmp_path):
     shipped = load_policy(src, env="WMRPointToPose-v1")
     obs = gym.make("WMRPointToPose-v1").reset(seed=5)[0]
     want = shipped.predict(obs)[0]
-    run = tmp_path / "ppo" / "WMRPointToPose-v0_1"
+    run = tmp_path / "ppo" / "WMRPointToPose-v1_1"
     _vecnormalize_pickle(shipped.stats, run / "WMRPointToPose-v1" / "vecnormalize.pkl")
     for name in ("WMRPointToPose-v1.zip", "best_model.zip", "rl_model_4000_steps.zip"):
         shutil.copyfile(src, run / name)

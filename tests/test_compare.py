@@ -26,8 +26,8 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
         "results.csv",
         "episodes.json",
         "metrics.png",
-        "trajectories_WMRWallFollow-v0.png",
-        "trajectories_WMRPointToPose-v0.png",
+        "trajectories_WMRWallFollow-v1.png",
+        "trajectories_WMRPointToPose-v1.png",
     ):
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     res = json.loads((out / "results.json").read_text())

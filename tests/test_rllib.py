@@ -88,7 +88,7 @@ def test_one_iteration_with_two_env_runners_as_a_user_runs_it(local_ray, tmp_pat
         ["--env", "WMRWallFollow-v1", "--iterations", "1", "--num-env-runners", "2"]
         + ["--num-envs-per-env-runner", "2", "-f", str(tmp_path), *SMALL]
     )
-    run = tmp_path / "ppo_rllib" / "WMRWallFollow-v0_1"
+    run = tmp_path / "ppo_rllib" / "WMRWallFollow-v1_1"
     assert len(rows) == 1 and rows[0]["iteration"] == 1
     assert rows[0]["env_steps"] >= 256 and rows[0]["timesteps_per_s"] > 0
     lines = (run / "progress.jsonl").read_text().splitlines()
