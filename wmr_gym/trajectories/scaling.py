@@ -165,7 +165,8 @@ def _accel_bounds(params, coeffs, sd, lo_lim, hi_lim, grip=False, grip_fraction=
         with np.errstate(divide="ignore", invalid="ignore"):
             up = (hi_lim - b) / a
             dn = (lo_lim - b) / a
-        pos, neg = a > 1e-12, a < -1e-12
+        # arrays even for one point (plain floats): ~ on a Python bool is an int (3.12+ warns)
+        pos, neg = np.asarray(a > 1e-12), np.asarray(a < -1e-12)
         beta = np.where(pos, np.minimum(beta, up), np.where(neg, np.minimum(beta, dn), beta))
         alpha = np.where(pos, np.maximum(alpha, dn), np.where(neg, np.maximum(alpha, up), alpha))
         # a ~ 0: feasible only if b itself is within the limits
