@@ -261,7 +261,8 @@ def one(p_row, weights, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
 @numba.njit(cache=True)
 def run(P, wts, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx):
     weights = DynamicsWeights(wts[0], wts[1])
-    mass, inertia, rec, inverse, fc, tc, wheel_angle, skid_any, lift_any = fx
+    mass, inertia, rec, inverse, cols, wheel_angle, skid_any, lift_any = fx
+    vc, wc, fc, tc = cols[0], cols[1], cols[2], cols[3]
     for i in range(pose.shape[0]):
         vx, vy, wi = vel[i, 0], vel[i, 1], w[i]
         o = out[i]
@@ -270,11 +271,15 @@ def run(P, wts, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx):
         wheel_angle[i, 1] += o[4]
         skid_any[i] |= o[5] > 0.0
         lift_any[i] |= o[12] < 0.0
-        # the force that Chipmunk integrates to the new velocity, in the body's record
+        # the body's record: the mean velocity Chipmunk moves it with, and the force and
+        # torque that take it to the end velocity (BatchPlant._step_batched)
         k = inverse[i]
-        rec[k, fc] = mass[i] * (o[0] - vx) / dt
-        rec[k, fc + 1] = mass[i] * (o[1] - vy) / dt
-        rec[k, tc] = inertia[i] * (o[2] - wi) / dt
+        rec[k, vc] = 0.5 * (vx + o[0])
+        rec[k, vc + 1] = 0.5 * (vy + o[1])
+        rec[k, wc] = 0.5 * (wi + o[2])
+        rec[k, fc] = mass[i] * (o[0] - vx) / (2.0 * dt)
+        rec[k, fc + 1] = mass[i] * (o[1] - vy) / (2.0 * dt)
+        rec[k, tc] = inertia[i] * (o[2] - wi) / (2.0 * dt)
 
 
 @numba.njit(cache=True)
@@ -413,9 +418,10 @@ def plant_substep() -> Any:
     with ``P`` (N, K) the robots' parameters, columns in
     :attr:`wmr_gym.plant.ParamsBatch.NAMES` order, the radii, torques and yaw rates (N,),
     ``pose`` (N, 3), world velocities ``vel`` (N, 2), ``weights`` (2,), ``fx`` the plant's
-    ``(mass, inertia, force records, record of robot i, force column, torque column, wheel
+    ``(mass, inertia, body records, record of robot i, columns (vx, w, Fx, torque), wheel
     angles (N, 2), skid flags, castor-lift flags)``, updated in place (wheel angles advanced,
-    flags or-ed, forces written), and ``out`` (N, 13) receiving per robot ``vx', vy', w',
+    flags or-ed, each body's mean velocity and its force written), and ``out`` (N, 13)
+    receiving per robot the end-of-sub-step ``vx', vy', w',
     dphi1, dphi2, skid, lat, n_right, n_left, n_front, n_rear, traction`` (flags as 0/1) and
     ``min(n_front, n_rear)``; ``f_one`` the same for one robot, with ``P`` (1, K), plain floats
     and ``out`` (13,). Each robot runs :func:`wmr_gym.plant._substep` over
@@ -433,11 +439,11 @@ def plant_substep() -> Any:
 
 
 @_njit
-def read_state(rec, inverse, cols, origin, dt, pose, vel, w, v):
+def read_state(rec, inverse, cols, origin, pose, vel, w, v):
     """:meth:`wmr_gym.plant.BatchPlant._read_state` from pymunk's batch records ``rec``
     (bodies, stride): robot i's record ``inverse[i]``, columns ``cols`` = x, y, angle, vx, vy,
     w. Writes ``pose`` (N, 3, world frames), ``vel`` (N, 2), ``w`` and the body-frame ``v``
-    (N,) at the middle heading of the next sub-step's position update."""
+    (N,) along the heading."""
     for i in range(pose.shape[0]):
         k = inverse[i]
         th, wi = rec[k, cols[2]], rec[k, cols[5]]
@@ -446,5 +452,4 @@ def read_state(rec, inverse, cols, origin, dt, pose, vel, w, v):
         pose[i, 1] = rec[k, cols[1]] - origin[i, 1]
         pose[i, 2] = th
         vel[i, 0], vel[i, 1], w[i] = vx, vy, wi
-        mid = th + 0.5 * wi * dt
-        v[i] = vx * math.cos(mid) + vy * math.sin(mid)
+        v[i] = vx * math.cos(th) + vy * math.sin(th)

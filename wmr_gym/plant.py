@@ -115,7 +115,14 @@ _STATE_FIELDS = (
     | pb.BodyFields.VELOCITY
     | pb.BodyFields.ANGULAR_VELOCITY
 )
-_FORCE_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+#: what each sub-step hands to Chipmunk: the velocity the position moves with, and the force
+#: and torque that take it to the sub-step's end velocity (:meth:`BatchPlant._hand_over`)
+_SET_FIELDS = (
+    pb.BodyFields.VELOCITY
+    | pb.BodyFields.ANGULAR_VELOCITY
+    | pb.BodyFields.FORCE
+    | pb.BodyFields.TORQUE
+)
 
 
 def top_speed_m_per_s(params: RobotParams, radius_m: float | None = None) -> float:
@@ -241,35 +248,39 @@ class ParamsBatch:
 
 
 def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
-    """One physics sub-step's velocity update (module doc, steps 2-3), for floats or arrays
+    """One physics sub-step's velocity update (module doc, steps 2-4), for floats or arrays
     (``model``: one robot's, or a batch's with array parameters and radii).
 
     ``th, vx, vy, w``: heading, world velocity and yaw rate at the start of the sub-step.
     ``wheels``: ``None`` for ``traction="no_slip"``; for ``"friction_circle"`` the driven
     wheels' state ``(spin right, spin left, slip right, slip left)`` (rad/s; slip 0 rolling,
     +1/-1 sliding, see :func:`~wmr_gym.dynamics.forward_traction`).
-    Returns the new world velocity and yaw rate, the wheels' rolled angles, diagnostics, and
-    the wheels' new state (``None`` for no slip).
+    Returns the world velocity and yaw rate at the end of the sub-step, the wheels' rolled
+    angles, diagnostics (from the forces at the middle of the sub-step), and the wheels' new
+    state (``None`` for no slip). The caller moves the body with the mean of the start and end
+    velocities (the trapezoidal rule).
     """
     p, weights, r1, r2 = model.params, model.weights, model.radius_right_m, model.radius_left_m
-    mid = th + 0.5 * w * dt  # heading in the middle of this sub-step's position update
-    v = vx * xp.cos(mid) + vy * xp.sin(mid)
+    v = vx * xp.cos(th) + vy * xp.sin(th)  # the body-frame speed along the heading
     la = p.half_track_m
+    h = 0.5 * dt
+    # explicit midpoint rule on (v, w): the forces at the predicted middle of the sub-step
     if wheels is None:
-        vdot, wdot, sol = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
-        dphi1 = (v + la * w) / r1 * dt
-        dphi2 = (v - la * w) / r2 * dt
+        a0, b0, _ = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
+        vm, wm = v + h * a0, w + h * b0
+        vdot, wdot, sol = forward_prepared(p, weights, r1, r2, vm, wm, tau1, tau2)
     else:
         om1, om2, s1, s2 = wheels
         # a rolling wheel spins with the floor under it; a sliding one keeps its own spin
         om1 = xp.where(s1 != 0, om1, (v + la * w) / r1)
         om2 = xp.where(s2 != 0, om2, (v - la * w) / r2)
-        vdot, wdot, sol, s1, s2 = forward_traction(p, weights, r1, r2, v, w, tau1, tau2, s1, s2)
-        dphi1, dphi2 = om1 * dt, om2 * dt  # the encoders count the wheel's spin
+        a0, b0, _, s1, s2 = forward_traction(p, weights, r1, r2, v, w, tau1, tau2, s1, s2)
+        vm, wm = v + h * a0, w + h * b0
+        vdot, wdot, sol, s1, s2 = forward_traction(p, weights, r1, r2, vm, wm, tau1, tau2, s1, s2)
     v_new = v + vdot * dt
     w_new = w + wdot * dt
-    mid_new = th + w * dt + 0.5 * w_new * dt  # the next position update's middle heading
-    cn, sn = xp.cos(mid_new), xp.sin(mid_new)
+    th_new = th + h * (w + w_new)  # the heading at the end (trapezoidal, as the body turns)
+    cn, sn = xp.cos(th_new), xp.sin(th_new)
     m = p.total_mass_kg
     mu = p.tire_friction_coeff
     if wheels is None:
@@ -284,15 +295,15 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
             _circle_rest(xp, mu * sol.n_right, sol.fx_right)
             + _circle_rest(xp, mu * sol.n_left, sol.fx_left)
         ) * dt
-        om1 = _free_spin(xp, p, r1, om1, tau1, sol.fx_right, sol.n_right, dt, s1)
-        om2 = _free_spin(xp, p, r2, om2, tau2, sol.fx_left, sol.n_left, dt, s2)
+        sp1 = _free_spin(xp, p, r1, om1, tau1, sol.fx_right, sol.n_right, dt, s1)
+        sp2 = _free_spin(xp, p, r2, om2, tau2, sol.fx_left, sol.n_left, dt, s2)
         # a sliding wheel grips again once its slip speed R om - (v +/- l_a w) changes sign
         g1, g2 = v_new + la * w_new, v_new - la * w_new
-        s1 = xp.where(s1 * (r1 * om1 - g1) > 0, s1, 0.0)
-        s2 = xp.where(s2 * (r2 * om2 - g2) > 0, s2, 0.0)
+        s1 = xp.where(s1 * (r1 * sp1 - g1) > 0, s1, 0.0)
+        s2 = xp.where(s2 * (r2 * sp2 - g2) > 0, s2, 0.0)
         new_wheels = (
-            xp.where(s1 != 0, om1, g1 / r1),
-            xp.where(s2 != 0, om2, g2 / r2),
+            xp.where(s1 != 0, sp1, g1 / r1),
+            xp.where(s2 != 0, sp2, g2 / r2),
             s1,
             s2,
         )
@@ -300,7 +311,7 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     # the old world velocity seen in the new frame: its lateral part is what the no-slip
     # impulse has to cancel (centripetal turning of the velocity, plus any slip or wall push);
     # the castors' lateral rolling resistance adds to it
-    castor_lateral_n = m * v * w - (sol.fy_right + sol.fy_left)  # C3y + C4y, from eq. 4
+    castor_lateral_n = m * vm * wm - (sol.fy_right + sol.fy_left)  # C3y + C4y, from eq. 4
     lat_free = -vx * sn + vy * cn + castor_lateral_n / m * dt
     need = -m * lat_free
     skid = xp.abs(need) > cap
@@ -313,6 +324,13 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     fwd = xp.where(skid, vx * cn + vy * sn + vdot * dt, v_new)
     vx_new = fwd * cn - lat_new * sn
     vy_new = fwd * sn + lat_new * cn
+    # the encoders: the wheels' rolling (no slip) or spin, by the trapezoidal rule
+    if wheels is None:
+        dphi1 = (h * (v + fwd) + la * h * (w + w_new)) / r1 * dt
+        dphi2 = (h * (v + fwd) - la * h * (w + w_new)) / r2 * dt
+    else:
+        dphi1 = h * (om1 + new_wheels[0]) * dt
+        dphi2 = h * (om2 + new_wheels[1]) * dt
     return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
 
 
@@ -427,10 +445,22 @@ class BatchPlant:
             lay[pb.BodyFields.ANGULAR_VELOCITY][0],
         )
         self._cols6 = np.array([*self._state_cols[1], self._state_cols[2]], dtype=np.int64)
-        flay = pb.get_body_layout(_FORCE_FIELDS)
-        # one spare record: the static body, listed once it holds wall shapes (force ignored)
+        flay = pb.get_body_layout(_SET_FIELDS)
+        # one spare record: the static body, listed once it holds wall shapes (its row stays 0)
         self._force_rec = np.zeros((self.n + 1, flay.float_stride))
-        self._force_cols = (flay[pb.BodyFields.FORCE][0], flay[pb.BodyFields.TORQUE][0])
+        #: columns of vx, w, Fx, torque in those records (vy, Fy follow vx, Fx)
+        self._force_cols = np.array(
+            [
+                flay[f][0]
+                for f in (
+                    pb.BodyFields.VELOCITY,
+                    pb.BodyFields.ANGULAR_VELOCITY,
+                    pb.BodyFields.FORCE,
+                    pb.BodyFields.TORQUE,
+                )
+            ],
+            dtype=np.int64,
+        )
         self._set_buf = pb.Buffer()
         self._map_records()
         self._wall_owner: dict[pymunk.Segment, int] = {}
@@ -676,7 +706,7 @@ class BatchPlant:
         t1, t2 = self.applied_torque_nm[:, 0], self.applied_torque_nm[:, 1]
         skid_any = np.zeros(self.n, dtype=bool)
         lift_any = np.zeros(self.n, dtype=bool)
-        rec, (fc, tc) = self._force_rec, self._force_cols
+        rec, (vc, wc, fc, tc) = self._force_rec, self._force_cols
         order = self._inverse
         wheels = None
         if self.traction == "friction_circle":
@@ -707,12 +737,16 @@ class BatchPlant:
             self.wheel_angle_rad[:, 1] += d2
             skid_any |= skid
             lift_any |= np.minimum(sol.n_front, sol.n_rear) < 0.0
-            # hand the new velocity to Chipmunk as the force that integrates to it
-            rec[order, fc] = self.mass * (vxn - vx) / dt
-            rec[order, fc + 1] = self.mass * (vyn - vy) / dt
-            rec[order, tc] = self.inertia * (wn - w) / dt
+            # Chipmunk moves the body with the mean velocity (trapezoidal rule), then the force
+            # takes it to the end velocity, then wall contacts act on that
+            rec[order, vc] = 0.5 * (vx + vxn)
+            rec[order, vc + 1] = 0.5 * (vy + vyn)
+            rec[order, wc] = 0.5 * (w + wn)
+            rec[order, fc] = self.mass * (vxn - vx) / (2.0 * dt)
+            rec[order, fc + 1] = self.mass * (vyn - vy) / (2.0 * dt)
+            rec[order, tc] = self.inertia * (wn - w) / (2.0 * dt)
             self._set_buf.set_float_buf(rec.reshape(-1))
-            pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
+            pb.set_space_bodies(space, _SET_FIELDS, self._set_buf)
             self._space_step(dt)
             self._read_state()
         self._diagnostics(skid_any, lat, sol, trac)
@@ -736,9 +770,8 @@ class BatchPlant:
         out = np.empty((self.n, 13))
         skid_any = np.zeros(self.n, dtype=bool)
         lift_any = np.zeros(self.n, dtype=bool)
-        fc, tc = self._force_cols
         rec = self._force_rec
-        fx = (self.mass, self.inertia, rec, self._inverse, fc, tc, self.wheel_angle_rad)
+        fx = (self.mass, self.inertia, rec, self._inverse, self._force_cols, self.wheel_angle_rad)
         fx_all = (*fx, skid_any, lift_any)
         for _ in range(n_substeps):
             kernel(
@@ -746,7 +779,7 @@ class BatchPlant:
                 out, fx_all,
             )  # fmt: skip
             self._set_buf.set_float_buf(rec.reshape(-1))
-            pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
+            pb.set_space_bodies(space, _SET_FIELDS, self._set_buf)
             self._space_step(dt)
             self._read_state()
         self.skidding = skid_any
@@ -808,8 +841,11 @@ class BatchPlant:
             a2 += d2
             skid_any = skid_any or skid
             lift_any = lift_any or loads[2] < 0.0 or loads[3] < 0.0
-            body.force = (m * (vxn - vx) / dt, m * (vyn - vy) / dt)
-            body.torque = iz * (wn - w) / dt
+            # as in _step_batched: moved with the mean velocity, pushed to the end one
+            body.velocity = (0.5 * (vx + vxn), 0.5 * (vy + vyn))
+            body.angular_velocity = 0.5 * (w + wn)
+            body.force = (m * (vxn - vx) / (2.0 * dt), m * (vyn - vy) / (2.0 * dt))
+            body.torque = iz * (wn - w) / (2.0 * dt)
             self._space_step(dt)
         self.wheel_angle_rad[0] = (a1, a2)
         if speed_line:
@@ -826,8 +862,7 @@ class BatchPlant:
         self.pose[0] = (x - ox, y - oy, th)
         self.velocity_world[0] = (vx, vy)
         self.w_rad_per_s[0] = w
-        mid = th + 0.5 * w * dt
-        self.v_m_per_s[0] = vx * math.cos(mid) + vy * math.sin(mid)
+        self.v_m_per_s[0] = vx * math.cos(th) + vy * math.sin(th)
         self.skidding[0] = skid_any
         self.castor_lifted[0] = lift_any
         self.lateral_slip_m_per_s[0] = lat
@@ -916,7 +951,8 @@ class BatchPlant:
             body.position = (x + tx, y + ty)
 
     def _read_state(self) -> None:
-        """Pose, world velocity and yaw rate of every robot, and the body-frame speed v."""
+        """Pose, world velocity and yaw rate of every robot, and the body-frame speed v (along
+        the heading)."""
         buf = self._buf
         buf.clear()
         pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
@@ -925,7 +961,7 @@ class BatchPlant:
         if _kernels.NUMBA:
             w, v = np.empty(self.n), np.empty(self.n)  # new arrays, as below
             _kernels.read_state(
-                rec, self._inverse, self._cols6, self.origin, self.dt, self.pose,
+                rec, self._inverse, self._cols6, self.origin, self.pose,
                 self.velocity_world, w, v,
             )  # fmt: skip
             self.w_rad_per_s, self.v_m_per_s = w, v
@@ -936,8 +972,7 @@ class BatchPlant:
         self.pose[:, 2] = th
         self.velocity_world[:] = vel
         self.w_rad_per_s = w.copy()
-        mid = th + 0.5 * w * self.dt
-        self.v_m_per_s = vel[:, 0] * np.cos(mid) + vel[:, 1] * np.sin(mid)
+        self.v_m_per_s = vel[:, 0] * np.cos(th) + vel[:, 1] * np.sin(th)
 
     # ------------------------------------------------------------------------------------------
     def wheel_rates(self) -> np.ndarray:
