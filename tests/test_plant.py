@@ -3,6 +3,7 @@ import math
 import numpy as np
 import pytest
 
+from benchmarks.plant_accuracy import HARD_SEEDS, plant_vs_model
 from wmr_gym import kinematics as k
 from wmr_gym.dynamics import rollout
 from wmr_gym.params import THESIS_PARAMS as P
@@ -31,30 +32,32 @@ def test_plant_agrees_with_analytic_model_on_open_floor(seed, load):
     assert math.hypot(ref[-1, 0], ref[-1, 1]) > 0.1  # it did move
 
 
-def _plant_vs_model(seed, dt, amp=10.0, hold=0.25, load=0.0):
-    """(position error m, heading error deg) after 10 s of random torques held ``hold`` s."""
-    p = P.replace(load_mass_kg=load)
-    rng = np.random.default_rng(seed)
-    tq = rng.uniform(-amp, amp, size=(round(10.0 / hold), 2))
-    ref = rollout(p, tq, hold, substeps=50)
-    plant = PymunkPlant(p, None, dt=dt)
-    for t1, t2 in tq:
-        plant.step(t1, t2, round(hold / dt))
-        assert not plant.skidding
-    x, y, th = plant.pose
-    return math.hypot(x - ref[-1, 0], y - ref[-1, 1]), abs(math.degrees(th - ref[-1, 2]))
+@pytest.mark.parametrize("seed", HARD_SEEDS)
+@pytest.mark.parametrize("load", [0.0, 20.0])
+def test_plant_vs_model_with_hard_torques_up_to_the_traction_limit(seed, load):
+    # +/-10 N m (the traction limit is mu (Mg/4) R / beta = 10.9 N m) held 0.25 s for 10 s at
+    # the default physics_dt: within the claimed 1 cm and 0.5 deg; the second-order sub-step
+    # gives under 1 mm and 0.05 deg (the first-order one it replaced gave 0.7-1.1 cm)
+    e, h, worst = plant_vs_model(seed, 0.01, load=load)
+    assert e < 0.01 and h < 0.5
+    assert worst < 1e-3 and h < 0.05, (worst, h)
+
+
+def test_the_skidding_seed_is_refused_by_the_comparison():
+    # seed 4 of the hard case skids, where the no-slip model is no reference (HARD_SEEDS)
+    with pytest.raises(ValueError, match="skids"):
+        plant_vs_model(4, 0.01)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_plant_vs_model_with_hard_torques_up_to_the_traction_limit_is_first_order(seed):
-    # +/-10 N m (the traction limit is mu (Mg/4) R / beta = 10.9 N m) held 0.25 s for 10 s: the
-    # plant's semi-implicit Euler is first order in dt (errors halve with the step), within
-    # 1.2 cm and 0.5 deg at the default 0.01 s, within 1 cm and 0.5 deg at 0.005 s
-    e10, h10 = _plant_vs_model(seed, 0.01)
-    e5, h5 = _plant_vs_model(seed, 0.005)
-    assert e10 < 0.012 and h10 < 0.5
-    assert e5 < 0.01 and h5 < 0.5
-    assert 0.4 < e5 / e10 < 0.6  # first order, not second (which would give 0.25)
+@pytest.mark.parametrize(("amp", "hold", "dt"), [(4.0, 0.5, 0.01), (10.0, 0.25, 0.005)])
+def test_plant_integration_is_second_order(seed, amp, hold, dt):
+    # the largest position error over 10 s falls 4-fold when the step halves (a first-order
+    # scheme: 2-fold). The hard case is checked from 0.005 s: at 0.01 s a wheel's speed crosses
+    # the smoothed Coulomb friction's 0.02 m/s band in about one step, not yet asymptotic
+    _, _, coarse = plant_vs_model(seed, dt, amp, hold)
+    _, _, fine = plant_vs_model(seed, dt / 2, amp, hold)
+    assert 0.2 < fine / coarse < 0.3, (coarse, fine)
 
 
 def test_nan_and_inf_torque_raise_and_leave_state_intact():

@@ -324,13 +324,15 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     fwd = xp.where(skid, vx * cn + vy * sn + vdot * dt, v_new)
     vx_new = fwd * cn - lat_new * sn
     vy_new = fwd * sn + lat_new * cn
-    # the encoders: the wheels' rolling (no slip) or spin, by the trapezoidal rule
+    # the encoders: each wheel's mean rate over the sub-step (trapezoidal rule): its rolling
+    # rate (no slip, or a rolling wheel) or its own spin (a sliding one)
     if wheels is None:
-        dphi1 = (h * (v + fwd) + la * h * (w + w_new)) / r1 * dt
-        dphi2 = (h * (v + fwd) - la * h * (w + w_new)) / r2 * dt
+        end1, end2 = (v_new + la * w_new) / r1, (v_new - la * w_new) / r2
+        dphi1 = 0.5 * ((v + la * w) / r1 + end1) * dt
+        dphi2 = 0.5 * ((v - la * w) / r2 + end2) * dt
     else:
-        dphi1 = h * (om1 + new_wheels[0]) * dt
-        dphi2 = h * (om2 + new_wheels[1]) * dt
+        dphi1 = 0.5 * (om1 + new_wheels[0]) * dt
+        dphi2 = 0.5 * (om2 + new_wheels[1]) * dt
     return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
 
 
