@@ -13,17 +13,21 @@ Each physics sub-step of ``dt`` seconds, for every robot:
 
 1. the motor torques (held over the control step) were checked (NaN/inf raise ``ValueError``)
    and saturated to ``[tau_min, tau_max]``; the saturation is reported;
-2. from the state at the start of the sub-step the body-frame speed ``v`` along the heading at
-   the middle of the coming position update (``theta + w dt / 2``, the chord of the arc the
-   wheels roll: the mid-point rule of dead reckoning, 4-3) and the yaw rate ``w`` give, through
-   ``forward_dynamics``, the accelerations and the wheel/castor floor forces;
+2. from the state at the start of the sub-step (the body-frame speed ``v`` along the heading
+   and the yaw rate ``w``) the **explicit midpoint rule**: ``forward_dynamics`` gives the
+   accelerations, which predict ``(v, w)`` half a sub-step on, where ``forward_dynamics`` is
+   evaluated again; those accelerations, wheel/castor floor forces and normal loads (the
+   middle of the sub-step's) take ``(v, w)`` to the end of the sub-step, and are what the plant
+   reports; the heading at the end is ``theta + (w + w') dt / 2``;
 3. the **lateral no-slip constraint** at the driven axle is an impulse that cancels the lateral
-   velocity, capped at ``mu (N1 + N2) dt`` (the tyre friction on the driven wheels' normal
-   loads): a violent command skids, and the plant reports it;
-4. the velocity this gives is handed to Chipmunk as a force and torque, so that Chipmunk's own
-   step keeps its order: positions move with the velocity of the previous sub-step, then the
-   velocity is updated, then wall contacts (static segments) are resolved and change it; the
-   next sub-step reads it back, so walls push the robot as they should.
+   velocity in the end heading's frame, capped at ``mu (N1 + N2) dt`` (the tyre friction on
+   the driven wheels' normal loads): a violent command skids, and the plant reports it;
+4. Chipmunk gets the **mean** of the start and end velocities (world frame) and yaw rates as the
+   body's velocity, and the force and torque that take it to the end ones over its step: its
+   step moves the body with the mean (the trapezoidal rule, so the chord follows the middle
+   heading of the arc, as dead reckoning's mid-point rule 4-3 does), then the velocity becomes
+   the end one, then wall contacts (static segments) are resolved and change it; the next
+   sub-step reads it back, so walls push the robot as they should.
 
 Traction. With ``traction="no_slip"`` (the default, the thesis's assumption) longitudinal
 slip is not modelled: at the torque limit a wheel pushes ``beta tau_max / R = 667 N`` while
@@ -40,15 +44,19 @@ its circle (longitudinal force first: a spinning wheel holds nothing sideways). 
 spins, and the encoders count the spin, not the distance rolled, so dead reckoning drifts
 under wheelspin. Below the grip limit both modes give the same trajectory.
 
-Integration accuracy. The scheme is semi-implicit Euler (velocities from the forces at the
-start of the sub-step, positions with the previous velocity): **first order** in ``dt``. Against
-the analytic model (:func:`~wmr_gym.dynamics.rollout`, RK4) after 10 s of random torques
-(tests/test_plant.py): under 0.5 cm and 0.2 deg for +/-4 N m held 0.5 s; up to 1.1 cm and
-0.25 deg for +/-10 N m held 0.25 s (about the traction limit, 10.9 N m) at the default 0.01 s,
-halving with the step. A second-order scheme at the same cost per sub-step (Adams-Bashforth 2 on
-the accelerations with the history corrected for torque changes, plus trapezoidal positions)
-cuts the hard case to under 0.1 cm in a prototype; it would change the default trajectories
-(issue 13, open).
+Integration accuracy. The sub-step is **second order** in ``dt`` (midpoint rule on the
+velocities, trapezoidal rule on the pose and the wheel angles; two dynamics evaluations per
+sub-step). Against the analytic model (:func:`~wmr_gym.dynamics.rollout`, RK4), 10 s of random
+torques from rest, 0 and 20 kg load, at the default 0.01 s (``python -m
+benchmarks.plant_accuracy``: seeds 0-3, 5, 6; 2-core VM at load average 5.4): at most 0.054 mm
+and 0.004 deg for +/-4 N m held 0.5 s; at most 0.54 mm and 0.016 deg for +/-10 N m held 0.25 s
+(about the traction limit, 10.9 N m; the first-order scheme this replaced gave up to 1.1 cm and
+0.25 deg there). Halving the step divides the largest error by 3.6-4.5 (the hard case from
+0.005 s; from 0.01 s a wheel's speed crosses the smoothed Coulomb friction's 0.02 m/s band in
+about one step, and the ratio varies). tests/test_plant.py checks 1 mm / 0.05 deg and the
+ratio. Not second order: the motor's torque-speed line (evaluated at the start of each
+sub-step), a sliding wheel's spin (linearly implicit Euler), and events within a sub-step
+(a wheel starting to slide, skid, wall contacts).
 
 Wheel encoders: each wheel's angle integrates its rolling rate ``(v +/- l_a w) / R_i`` with the
 plant's *true* radii (unequal radii are an option), so a radius mismatch bends a straight command
@@ -301,12 +309,8 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
         g1, g2 = v_new + la * w_new, v_new - la * w_new
         s1 = xp.where(s1 * (r1 * sp1 - g1) > 0, s1, 0.0)
         s2 = xp.where(s2 * (r2 * sp2 - g2) > 0, s2, 0.0)
-        new_wheels = (
-            xp.where(s1 != 0, sp1, g1 / r1),
-            xp.where(s2 != 0, sp2, g2 / r2),
-            s1,
-            s2,
-        )
+        end1, end2 = xp.where(s1 != 0, sp1, g1 / r1), xp.where(s2 != 0, sp2, g2 / r2)
+        new_wheels = (end1, end2, s1, s2)
         traction = (s1 != 0) | (s2 != 0)
     # the old world velocity seen in the new frame: its lateral part is what the no-slip
     # impulse has to cancel (centripetal turning of the velocity, plus any slip or wall push);
@@ -327,12 +331,10 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     # the encoders: each wheel's mean rate over the sub-step (trapezoidal rule): its rolling
     # rate (no slip, or a rolling wheel) or its own spin (a sliding one)
     if wheels is None:
+        om1, om2 = (v + la * w) / r1, (v - la * w) / r2
         end1, end2 = (v_new + la * w_new) / r1, (v_new - la * w_new) / r2
-        dphi1 = 0.5 * ((v + la * w) / r1 + end1) * dt
-        dphi2 = 0.5 * ((v - la * w) / r2 + end2) * dt
-    else:
-        dphi1 = 0.5 * (om1 + new_wheels[0]) * dt
-        dphi2 = 0.5 * (om2 + new_wheels[1]) * dt
+    dphi1 = 0.5 * (om1 + end1) * dt
+    dphi2 = 0.5 * (om2 + end2) * dt
     return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
 
 
