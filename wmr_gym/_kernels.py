@@ -246,27 +246,34 @@ def row(P, i):
 
 
 @numba.njit(cache=True)
-def one(p_row, weights, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
+def one(p_row, weights, r1, r2, th, vx, vy, w, tau1, tau2, dt, out, first):
     model = model_type(row(p_row, 0), weights, r1, r2)
-    vxn, vyn, wn, d1, d2, skid, lat, sol, trac, _ = _substep(
-        0, model, th, vx, vy, w, tau1, tau2, dt
-    )
+    if first:  # a new hold: the accelerations at the start predict the middle
+        vxn, vyn, wn, d1, d2, skid, lat, sol, trac, _, acc = _substep(
+            0, model, th, vx, vy, w, tau1, tau2, dt
+        )
+    else:  # within a hold: the previous sub-step's, kept in out[13:15]
+        vxn, vyn, wn, d1, d2, skid, lat, sol, trac, _, acc = _substep(
+            0, model, th, vx, vy, w, tau1, tau2, dt, None, (out[13], out[14])
+        )
     out[0], out[1], out[2], out[3], out[4] = vxn, vyn, wn, d1, d2
     out[5], out[6] = 1.0 if skid else 0.0, lat
     out[7], out[8], out[9], out[10] = sol.n_right, sol.n_left, sol.n_front, sol.n_rear
     out[11] = 1.0 if trac else 0.0
     out[12] = min(sol.n_front, sol.n_rear)
+    out[13], out[14] = acc
 
 
 @numba.njit(cache=True)
-def run(P, wts, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx):
+def run(P, wts, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx, first):
     weights = DynamicsWeights(wts[0], wts[1])
     mass, inertia, rec, inverse, cols, wheel_angle, skid_any, lift_any = fx
     vc, wc, fc, tc = cols[0], cols[1], cols[2], cols[3]
     for i in range(pose.shape[0]):
         vx, vy, wi = vel[i, 0], vel[i, 1], w[i]
         o = out[i]
-        one(P[i : i + 1], weights, r1[i], r2[i], pose[i, 2], vx, vy, wi, tau1[i], tau2[i], dt, o)
+        th = pose[i, 2]
+        one(P[i : i + 1], weights, r1[i], r2[i], th, vx, vy, wi, tau1[i], tau2[i], dt, o, first)
         wheel_angle[i, 0] += o[3]
         wheel_angle[i, 1] += o[4]
         skid_any[i] |= o[5] > 0.0
@@ -283,8 +290,9 @@ def run(P, wts, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx):
 
 
 @numba.njit(cache=True)
-def run_one(p_row, wts, r1, r2, th, vx, vy, w, tau1, tau2, dt, out):
-    one(p_row, DynamicsWeights(wts[0], wts[1]), r1, r2, th, vx, vy, w, tau1, tau2, dt, out)
+def run_one(p_row, wts, r1, r2, th, vx, vy, w, tau1, tau2, dt, out, first):
+    weights = DynamicsWeights(wts[0], wts[1])
+    one(p_row, weights, r1, r2, th, vx, vy, w, tau1, tau2, dt, out, first)
 """
 
 
@@ -414,17 +422,20 @@ def _generated_module() -> Any:
 def plant_substep() -> Any:
     """The compiled sub-step of N robots (numba), loaded (or compiled) on first use.
 
-    Returns ``(f, f_one)``: ``f(P, weights, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx)``
+    Returns ``(f, f_one)``: ``f(P, weights, r1, r2, pose, vel, w, tau1, tau2, dt, out, fx,
+    first)``
     with ``P`` (N, K) the robots' parameters, columns in
     :attr:`wmr_gym.plant.ParamsBatch.NAMES` order, the radii, torques and yaw rates (N,),
     ``pose`` (N, 3), world velocities ``vel`` (N, 2), ``weights`` (2,), ``fx`` the plant's
     ``(mass, inertia, body records, record of robot i, columns (vx, w, Fx, torque), wheel
     angles (N, 2), skid flags, castor-lift flags)``, updated in place (wheel angles advanced,
-    flags or-ed, each body's mean velocity and its force written), and ``out`` (N, 13)
+    flags or-ed, each body's mean velocity and its force written), and ``out`` (N, 15)
     receiving per robot the end-of-sub-step ``vx', vy', w',
-    dphi1, dphi2, skid, lat, n_right, n_left, n_front, n_rear, traction`` (flags as 0/1) and
-    ``min(n_front, n_rear)``; ``f_one`` the same for one robot, with ``P`` (1, K), plain floats
-    and ``out`` (13,). Each robot runs :func:`wmr_gym.plant._substep` over
+    dphi1, dphi2, skid, lat, n_right, n_left, n_front, n_rear, traction`` (flags as 0/1),
+    ``min(n_front, n_rear)`` and the sub-step's accelerations ``v', w'``; ``first``: the first
+    sub-step of a torque hold (else ``out`` holds the previous sub-step's, whose accelerations
+    predict this one's middle); ``f_one`` the same for one robot, with ``P`` (1, K), plain
+    floats and ``out`` (15,). Each robot runs :func:`wmr_gym.plant._substep` over
     :func:`wmr_gym.dynamics._forward_scalar`: the functions the single robot runs in Python,
     compiled from their source (:func:`kernel_source`). Cached on disk in
     ``WMR_GYM_CACHE_DIR`` (default ``~/.cache/wmr_gym``).

@@ -14,11 +14,15 @@ Each physics sub-step of ``dt`` seconds, for every robot:
 1. the motor torques (held over the control step) were checked (NaN/inf raise ``ValueError``)
    and saturated to ``[tau_min, tau_max]``; the saturation is reported;
 2. from the state at the start of the sub-step (the body-frame speed ``v`` along the heading
-   and the yaw rate ``w``) the **explicit midpoint rule**: ``forward_dynamics`` gives the
-   accelerations, which predict ``(v, w)`` half a sub-step on, where ``forward_dynamics`` is
-   evaluated again; those accelerations, wheel/castor floor forces and normal loads (the
-   middle of the sub-step's) take ``(v, w)`` to the end of the sub-step, and are what the plant
-   reports; the heading at the end is ``theta + (w + w') dt / 2``;
+   and the yaw rate ``w``) the **midpoint rule**: ``(v, w)`` half a sub-step on is predicted
+   from the accelerations, and ``forward_dynamics`` evaluated there; its accelerations, wheel
+   and castor floor forces and normal loads (the middle of the sub-step's) take ``(v, w)`` to
+   the end of the sub-step, and are what the plant reports; the heading at the end is
+   ``theta + (w + w') dt / 2``. The prediction uses the accelerations at the start of the
+   sub-step on the first sub-step of a torque hold (a second evaluation of
+   ``forward_dynamics``), and the previous sub-step's (middle) accelerations on the others,
+   which differ from those at the start by O(dt): the prediction is then O(dt^2) off, and the
+   sub-step still second order, at one evaluation;
 3. the **lateral no-slip constraint** at the driven axle is an impulse that cancels the lateral
    velocity in the end heading's frame, capped at ``mu (N1 + N2) dt`` (the tyre friction on
    the driven wheels' normal loads): a violent command skids, and the plant reports it;
@@ -45,18 +49,19 @@ spins, and the encoders count the spin, not the distance rolled, so dead reckoni
 under wheelspin. Below the grip limit both modes give the same trajectory.
 
 Integration accuracy. The sub-step is **second order** in ``dt`` (midpoint rule on the
-velocities, trapezoidal rule on the pose and the wheel angles; two dynamics evaluations per
-sub-step). Against the analytic model (:func:`~wmr_gym.dynamics.rollout`, RK4), 10 s of random
-torques from rest, 0 and 20 kg load, at the default 0.01 s (``python -m
-benchmarks.plant_accuracy``: seeds 0-3, 5, 6; 2-core VM at load average 5.4): at most 0.054 mm
-and 0.004 deg for +/-4 N m held 0.5 s; at most 0.54 mm and 0.016 deg for +/-10 N m held 0.25 s
-(about the traction limit, 10.9 N m; the first-order scheme this replaced gave up to 1.1 cm and
-0.25 deg there). Halving the step divides the largest error by 3.6-4.5 (the hard case from
-0.005 s; from 0.01 s a wheel's speed crosses the smoothed Coulomb friction's 0.02 m/s band in
-about one step, and the ratio varies). tests/test_plant.py checks 1 mm / 0.05 deg and the
-ratio. Not second order: the motor's torque-speed line (evaluated at the start of each
-sub-step), a sliding wheel's spin (linearly implicit Euler), and events within a sub-step
-(a wheel starting to slide, skid, wall contacts).
+velocities, trapezoidal rule on the pose and the wheel angles; one dynamics evaluation per
+sub-step, two on a hold's first). Against the analytic model
+(:func:`~wmr_gym.dynamics.rollout`, RK4), 10 s of random torques from rest, 0 and 20 kg load,
+at the default 0.01 s (``python -m benchmarks.plant_accuracy``: seeds 0-3, 5, 6; 2-core VM at
+load average 3.2): at most 0.058 mm and 0.005 deg for +/-4 N m held 0.5 s; at most 0.52 mm
+and 0.016 deg for +/-10 N m held 0.25 s (about the traction limit, 10.9 N m; the first-order
+scheme this replaced gave up to 1.1 cm and 0.25 deg there). Halving the step divides the
+largest error by 3.4-4.4 (the hard case from 0.005 s; from 0.01 s a wheel's speed crosses the
+smoothed Coulomb friction's 0.02 m/s band in about one step, and the ratio varies).
+tests/test_plant.py checks 1 mm / 0.05 deg and the ratio. Not second order: the motor's
+torque-speed line (evaluated at the start of each sub-step), a sliding wheel's spin (linearly
+implicit Euler), and events within a sub-step (a wheel starting to slide, skid, wall contacts:
+O(dt^2) once each).
 
 Wheel encoders: each wheel's angle integrates its rolling rate ``(v +/- l_a w) / R_i`` with the
 plant's *true* radii (unequal radii are an option), so a radius mismatch bends a straight command
@@ -255,7 +260,7 @@ class ParamsBatch:
         def __getattr__(self, name: str) -> np.ndarray: ...
 
 
-def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
+def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None, pred=None):
     """One physics sub-step's velocity update (module doc, steps 2-4), for floats or arrays
     (``model``: one robot's, or a batch's with array parameters and radii).
 
@@ -263,27 +268,36 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     ``wheels``: ``None`` for ``traction="no_slip"``; for ``"friction_circle"`` the driven
     wheels' state ``(spin right, spin left, slip right, slip left)`` (rad/s; slip 0 rolling,
     +1/-1 sliding, see :func:`~wmr_gym.dynamics.forward_traction`).
+    ``pred``: ``None`` on the first sub-step of a torque hold (the accelerations at the start
+    are evaluated), else the previous sub-step's ``(v', w')`` (its middle's), which predict the
+    middle of this one (module doc, step 2).
     Returns the world velocity and yaw rate at the end of the sub-step, the wheels' rolled
-    angles, diagnostics (from the forces at the middle of the sub-step), and the wheels' new
-    state (``None`` for no slip). The caller moves the body with the mean of the start and end
-    velocities (the trapezoidal rule).
+    angles, diagnostics (from the forces at the middle of the sub-step), the wheels' new
+    state (``None`` for no slip), and this sub-step's ``(v', w')`` (the next one's ``pred``).
+    The caller moves the body with the mean of the start and end velocities (the trapezoidal
+    rule).
     """
     p, weights, r1, r2 = model.params, model.weights, model.radius_right_m, model.radius_left_m
     v = vx * xp.cos(th) + vy * xp.sin(th)  # the body-frame speed along the heading
     la = p.half_track_m
     h = 0.5 * dt
-    # explicit midpoint rule on (v, w): the forces at the predicted middle of the sub-step
-    if wheels is None:
-        a0, b0, _ = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
-        vm, wm = v + h * a0, w + h * b0
-        vdot, wdot, sol = forward_prepared(p, weights, r1, r2, vm, wm, tau1, tau2)
-    else:
+    if wheels is not None:
         om1, om2, s1, s2 = wheels
         # a rolling wheel spins with the floor under it; a sliding one keeps its own spin
         om1 = xp.where(s1 != 0, om1, (v + la * w) / r1)
         om2 = xp.where(s2 != 0, om2, (v - la * w) / r2)
+    # midpoint rule on (v, w): the forces at the predicted middle of the sub-step, predicted
+    # from the accelerations at its start, or (within a hold) from the previous middle's
+    if pred is not None:
+        a0, b0 = pred
+    elif wheels is None:
+        a0, b0, _ = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
+    else:
         a0, b0, _, s1, s2 = forward_traction(p, weights, r1, r2, v, w, tau1, tau2, s1, s2)
-        vm, wm = v + h * a0, w + h * b0
+    vm, wm = v + h * a0, w + h * b0
+    if wheels is None:
+        vdot, wdot, sol = forward_prepared(p, weights, r1, r2, vm, wm, tau1, tau2)
+    else:
         vdot, wdot, sol, s1, s2 = forward_traction(p, weights, r1, r2, vm, wm, tau1, tau2, s1, s2)
     v_new = v + vdot * dt
     w_new = w + wdot * dt
@@ -335,7 +349,8 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
         end1, end2 = (v_new + la * w_new) / r1, (v_new - la * w_new) / r2
     dphi1 = 0.5 * (om1 + end1) * dt
     dphi2 = 0.5 * (om2 + end2) * dt
-    return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
+    acc = (vdot, wdot)
+    return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels, acc
 
 
 def _motor_line(xp, p, om, tau, lo, hi):
@@ -494,7 +509,7 @@ class BatchPlant:
         self.lateral_slip_m_per_s = np.zeros(self.n)
         self.traction_exceeds_friction = np.zeros(self.n, dtype=bool)
         self.normal_loads_n = np.tile(np.array(params.rest_normal_loads_n), (self.n, 1))
-        self._out1 = np.empty(13)  # the compiled one-robot sub-step's output
+        self._out1 = np.empty(15)  # the compiled one-robot sub-step's output
         self.torque_min_nm = np.full(self.n, params.motor_torque_min_nm)
         self.torque_max_nm = np.full(self.n, params.motor_torque_max_nm)
         #: friction_circle: each driven wheel's spin (rad/s) and slip state (0, +1, -1)
@@ -718,6 +733,7 @@ class BatchPlant:
             wheels = (spin[:, 0], spin[:, 1], slip[:, 0], slip[:, 1])
         speed_line = bool(np.any(self.params.motor_no_load_speed_rad_per_s != math.inf))
         cmd = (t1, t2)
+        pred = None  # the torques changed: the first sub-step evaluates at its start
         for _ in range(n_substeps):
             th = self.pose[:, 2].copy()
             vx, vy = self.velocity_world[:, 0], self.velocity_world[:, 1]
@@ -734,8 +750,8 @@ class BatchPlant:
                     )
                     for i in (0, 1)
                 )
-            vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
-                np, model, th, vx, vy, w, t1, t2, dt, wheels
+            vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels, pred = _substep(
+                np, model, th, vx, vy, w, t1, t2, dt, wheels, pred
             )
             self.wheel_angle_rad[:, 0] += d1
             self.wheel_angle_rad[:, 1] += d2
@@ -771,16 +787,16 @@ class BatchPlant:
         r1, r2 = np.ascontiguousarray(self.radii_m[:, 0]), np.ascontiguousarray(self.radii_m[:, 1])
         t1 = np.ascontiguousarray(self.applied_torque_nm[:, 0])
         t2 = np.ascontiguousarray(self.applied_torque_nm[:, 1])
-        out = np.empty((self.n, 13))
+        out = np.empty((self.n, 15))
         skid_any = np.zeros(self.n, dtype=bool)
         lift_any = np.zeros(self.n, dtype=bool)
         rec = self._force_rec
         fx = (self.mass, self.inertia, rec, self._inverse, self._force_cols, self.wheel_angle_rad)
         fx_all = (*fx, skid_any, lift_any)
-        for _ in range(n_substeps):
+        for k in range(n_substeps):
             kernel(
                 p, wts, r1, r2, self.pose, self.velocity_world, self.w_rad_per_s, t1, t2, dt,
-                out, fx_all,
+                out, fx_all, k == 0,
             )  # fmt: skip
             self._set_buf.set_float_buf(rec.reshape(-1))
             pb.set_space_bodies(space, _SET_FIELDS, self._set_buf)
@@ -824,21 +840,22 @@ class BatchPlant:
         if compiled is not None:
             prow, wts, out = self.params.matrix()[0:1], np.array(self.weights, float), self._out1
             r1, r2 = self.radii_m[0].tolist()
-        for _ in range(n_substeps):
+        pred = None  # the torques changed: the first sub-step evaluates at its start
+        for k in range(n_substeps):
             th = body.angle
             vx, vy = body.velocity
             w = body.angular_velocity
             if compiled is not None:  # the same _substep, compiled (wmr_gym._kernels)
-                compiled(prow, wts, r1, r2, th, vx, vy, w, c1, c2, dt, out)
-                vxn, vyn, wn, d1, d2, skid_f, lat, *loads, trac_f, _ = out.tolist()
+                compiled(prow, wts, r1, r2, th, vx, vy, w, c1, c2, dt, out, k == 0)
+                vxn, vyn, wn, d1, d2, skid_f, lat, *loads, trac_f, _, _, _ = out.tolist()
                 skid, trac = skid_f > 0.0, trac_f > 0.0
             else:
                 if speed_line:
                     om1, om2 = self._spins_scalar(wheels, th, vx, vy, w)
                     c1 = _motor_line(ScalarMath, p0, om1, t1_cmd, lo, hi)
                     c2 = _motor_line(ScalarMath, p0, om2, t2_cmd, lo, hi)
-                vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
-                    ScalarMath, model, th, vx, vy, w, c1, c2, dt, wheels
+                vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels, pred = _substep(
+                    ScalarMath, model, th, vx, vy, w, c1, c2, dt, wheels, pred
                 )
                 loads = [sol.n_right, sol.n_left, sol.n_front, sol.n_rear]
             a1 += d1
