@@ -13,17 +13,25 @@ Each physics sub-step of ``dt`` seconds, for every robot:
 
 1. the motor torques (held over the control step) were checked (NaN/inf raise ``ValueError``)
    and saturated to ``[tau_min, tau_max]``; the saturation is reported;
-2. from the state at the start of the sub-step the body-frame speed ``v`` along the heading at
-   the middle of the coming position update (``theta + w dt / 2``, the chord of the arc the
-   wheels roll: the mid-point rule of dead reckoning, 4-3) and the yaw rate ``w`` give, through
-   ``forward_dynamics``, the accelerations and the wheel/castor floor forces;
+2. from the state at the start of the sub-step (the body-frame speed ``v`` along the heading
+   and the yaw rate ``w``) the **midpoint rule**: ``(v, w)`` half a sub-step on is predicted
+   from the accelerations, and ``forward_dynamics`` evaluated there; its accelerations, wheel
+   and castor floor forces and normal loads (the middle of the sub-step's) take ``(v, w)`` to
+   the end of the sub-step, and are what the plant reports; the heading at the end is
+   ``theta + (w + w') dt / 2``. The prediction uses the accelerations at the start of the
+   sub-step on the first sub-step of a torque hold (a second evaluation of
+   ``forward_dynamics``), and the previous sub-step's (middle) accelerations on the others,
+   which differ from those at the start by O(dt): the prediction is then O(dt^2) off, and the
+   sub-step still second order, at one evaluation;
 3. the **lateral no-slip constraint** at the driven axle is an impulse that cancels the lateral
-   velocity, capped at ``mu (N1 + N2) dt`` (the tyre friction on the driven wheels' normal
-   loads): a violent command skids, and the plant reports it;
-4. the velocity this gives is handed to Chipmunk as a force and torque, so that Chipmunk's own
-   step keeps its order: positions move with the velocity of the previous sub-step, then the
-   velocity is updated, then wall contacts (static segments) are resolved and change it; the
-   next sub-step reads it back, so walls push the robot as they should.
+   velocity in the end heading's frame, capped at ``mu (N1 + N2) dt`` (the tyre friction on
+   the driven wheels' normal loads): a violent command skids, and the plant reports it;
+4. Chipmunk gets the **mean** of the start and end velocities (world frame) and yaw rates as the
+   body's velocity, and the force and torque that take it to the end ones over its step: its
+   step moves the body with the mean (the trapezoidal rule, so the chord follows the middle
+   heading of the arc, as dead reckoning's mid-point rule 4-3 does), then the velocity becomes
+   the end one, then wall contacts (static segments) are resolved and change it; the next
+   sub-step reads it back, so walls push the robot as they should.
 
 Traction. With ``traction="no_slip"`` (the default, the thesis's assumption) longitudinal
 slip is not modelled: at the torque limit a wheel pushes ``beta tau_max / R = 667 N`` while
@@ -40,15 +48,20 @@ its circle (longitudinal force first: a spinning wheel holds nothing sideways). 
 spins, and the encoders count the spin, not the distance rolled, so dead reckoning drifts
 under wheelspin. Below the grip limit both modes give the same trajectory.
 
-Integration accuracy. The scheme is semi-implicit Euler (velocities from the forces at the
-start of the sub-step, positions with the previous velocity): **first order** in ``dt``. Against
-the analytic model (:func:`~wmr_gym.dynamics.rollout`, RK4) after 10 s of random torques
-(tests/test_plant.py): under 0.5 cm and 0.2 deg for +/-4 N m held 0.5 s; up to 1.1 cm and
-0.25 deg for +/-10 N m held 0.25 s (about the traction limit, 10.9 N m) at the default 0.01 s,
-halving with the step. A second-order scheme at the same cost per sub-step (Adams-Bashforth 2 on
-the accelerations with the history corrected for torque changes, plus trapezoidal positions)
-cuts the hard case to under 0.1 cm in a prototype; it would change the default trajectories
-(issue 13, open).
+Integration accuracy. The sub-step is **second order** in ``dt`` (midpoint rule on the
+velocities, trapezoidal rule on the pose and the wheel angles; one dynamics evaluation per
+sub-step, two on a hold's first). Against the analytic model
+(:func:`~wmr_gym.dynamics.rollout`, RK4), 10 s of random torques from rest, 0 and 20 kg load,
+at the default 0.01 s (``python -m benchmarks.plant_accuracy``: seeds 0-3, 5, 6; 2-core VM at
+load average 3.2): at most 0.058 mm and 0.005 deg for +/-4 N m held 0.5 s; at most 0.52 mm
+and 0.016 deg for +/-10 N m held 0.25 s (about the traction limit, 10.9 N m; the first-order
+scheme this replaced gave up to 1.1 cm and 0.25 deg there). Halving the step divides the
+largest error by 3.4-4.4 (the hard case from 0.005 s; from 0.01 s a wheel's speed crosses the
+smoothed Coulomb friction's 0.02 m/s band in about one step, and the ratio varies).
+tests/test_plant.py checks 1 mm / 0.05 deg and the ratio. Not second order: the motor's
+torque-speed line (evaluated at the start of each sub-step), a sliding wheel's spin (linearly
+implicit Euler), and events within a sub-step (a wheel starting to slide, skid, wall contacts:
+O(dt^2) once each).
 
 Wheel encoders: each wheel's angle integrates its rolling rate ``(v +/- l_a w) / R_i`` with the
 plant's *true* radii (unequal radii are an option), so a radius mismatch bends a straight command
@@ -115,7 +128,14 @@ _STATE_FIELDS = (
     | pb.BodyFields.VELOCITY
     | pb.BodyFields.ANGULAR_VELOCITY
 )
-_FORCE_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+#: what each sub-step hands to Chipmunk: the velocity the position moves with, and the force
+#: and torque that take it to the sub-step's end velocity (:meth:`BatchPlant._hand_over`)
+_SET_FIELDS = (
+    pb.BodyFields.VELOCITY
+    | pb.BodyFields.ANGULAR_VELOCITY
+    | pb.BodyFields.FORCE
+    | pb.BodyFields.TORQUE
+)
 
 
 def top_speed_m_per_s(params: RobotParams, radius_m: float | None = None) -> float:
@@ -240,36 +260,49 @@ class ParamsBatch:
         def __getattr__(self, name: str) -> np.ndarray: ...
 
 
-def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
-    """One physics sub-step's velocity update (module doc, steps 2-3), for floats or arrays
+def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None, pred=None):
+    """One physics sub-step's velocity update (module doc, steps 2-4), for floats or arrays
     (``model``: one robot's, or a batch's with array parameters and radii).
 
     ``th, vx, vy, w``: heading, world velocity and yaw rate at the start of the sub-step.
     ``wheels``: ``None`` for ``traction="no_slip"``; for ``"friction_circle"`` the driven
     wheels' state ``(spin right, spin left, slip right, slip left)`` (rad/s; slip 0 rolling,
     +1/-1 sliding, see :func:`~wmr_gym.dynamics.forward_traction`).
-    Returns the new world velocity and yaw rate, the wheels' rolled angles, diagnostics, and
-    the wheels' new state (``None`` for no slip).
+    ``pred``: ``None`` on the first sub-step of a torque hold (the accelerations at the start
+    are evaluated), else the previous sub-step's ``(v', w')`` (its middle's), which predict the
+    middle of this one (module doc, step 2).
+    Returns the world velocity and yaw rate at the end of the sub-step, the wheels' rolled
+    angles, diagnostics (from the forces at the middle of the sub-step), the wheels' new
+    state (``None`` for no slip), and this sub-step's ``(v', w')`` (the next one's ``pred``).
+    The caller moves the body with the mean of the start and end velocities (the trapezoidal
+    rule).
     """
     p, weights, r1, r2 = model.params, model.weights, model.radius_right_m, model.radius_left_m
-    mid = th + 0.5 * w * dt  # heading in the middle of this sub-step's position update
-    v = vx * xp.cos(mid) + vy * xp.sin(mid)
+    v = vx * xp.cos(th) + vy * xp.sin(th)  # the body-frame speed along the heading
     la = p.half_track_m
-    if wheels is None:
-        vdot, wdot, sol = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
-        dphi1 = (v + la * w) / r1 * dt
-        dphi2 = (v - la * w) / r2 * dt
-    else:
+    h = 0.5 * dt
+    if wheels is not None:
         om1, om2, s1, s2 = wheels
         # a rolling wheel spins with the floor under it; a sliding one keeps its own spin
         om1 = xp.where(s1 != 0, om1, (v + la * w) / r1)
         om2 = xp.where(s2 != 0, om2, (v - la * w) / r2)
-        vdot, wdot, sol, s1, s2 = forward_traction(p, weights, r1, r2, v, w, tau1, tau2, s1, s2)
-        dphi1, dphi2 = om1 * dt, om2 * dt  # the encoders count the wheel's spin
+    # midpoint rule on (v, w): the forces at the predicted middle of the sub-step, predicted
+    # from the accelerations at its start, or (within a hold) from the previous middle's
+    if pred is not None:
+        a0, b0 = pred
+    elif wheels is None:
+        a0, b0, _ = forward_prepared(p, weights, r1, r2, v, w, tau1, tau2)
+    else:
+        a0, b0, _, s1, s2 = forward_traction(p, weights, r1, r2, v, w, tau1, tau2, s1, s2)
+    vm, wm = v + h * a0, w + h * b0
+    if wheels is None:
+        vdot, wdot, sol = forward_prepared(p, weights, r1, r2, vm, wm, tau1, tau2)
+    else:
+        vdot, wdot, sol, s1, s2 = forward_traction(p, weights, r1, r2, vm, wm, tau1, tau2, s1, s2)
     v_new = v + vdot * dt
     w_new = w + wdot * dt
-    mid_new = th + w * dt + 0.5 * w_new * dt  # the next position update's middle heading
-    cn, sn = xp.cos(mid_new), xp.sin(mid_new)
+    th_new = th + h * (w + w_new)  # the heading at the end (trapezoidal, as the body turns)
+    cn, sn = xp.cos(th_new), xp.sin(th_new)
     m = p.total_mass_kg
     mu = p.tire_friction_coeff
     if wheels is None:
@@ -284,23 +317,19 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
             _circle_rest(xp, mu * sol.n_right, sol.fx_right)
             + _circle_rest(xp, mu * sol.n_left, sol.fx_left)
         ) * dt
-        om1 = _free_spin(xp, p, r1, om1, tau1, sol.fx_right, sol.n_right, dt, s1)
-        om2 = _free_spin(xp, p, r2, om2, tau2, sol.fx_left, sol.n_left, dt, s2)
+        sp1 = _free_spin(xp, p, r1, om1, tau1, sol.fx_right, sol.n_right, dt, s1)
+        sp2 = _free_spin(xp, p, r2, om2, tau2, sol.fx_left, sol.n_left, dt, s2)
         # a sliding wheel grips again once its slip speed R om - (v +/- l_a w) changes sign
         g1, g2 = v_new + la * w_new, v_new - la * w_new
-        s1 = xp.where(s1 * (r1 * om1 - g1) > 0, s1, 0.0)
-        s2 = xp.where(s2 * (r2 * om2 - g2) > 0, s2, 0.0)
-        new_wheels = (
-            xp.where(s1 != 0, om1, g1 / r1),
-            xp.where(s2 != 0, om2, g2 / r2),
-            s1,
-            s2,
-        )
+        s1 = xp.where(s1 * (r1 * sp1 - g1) > 0, s1, 0.0)
+        s2 = xp.where(s2 * (r2 * sp2 - g2) > 0, s2, 0.0)
+        end1, end2 = xp.where(s1 != 0, sp1, g1 / r1), xp.where(s2 != 0, sp2, g2 / r2)
+        new_wheels = (end1, end2, s1, s2)
         traction = (s1 != 0) | (s2 != 0)
     # the old world velocity seen in the new frame: its lateral part is what the no-slip
     # impulse has to cancel (centripetal turning of the velocity, plus any slip or wall push);
     # the castors' lateral rolling resistance adds to it
-    castor_lateral_n = m * v * w - (sol.fy_right + sol.fy_left)  # C3y + C4y, from eq. 4
+    castor_lateral_n = m * vm * wm - (sol.fy_right + sol.fy_left)  # C3y + C4y, from eq. 4
     lat_free = -vx * sn + vy * cn + castor_lateral_n / m * dt
     need = -m * lat_free
     skid = xp.abs(need) > cap
@@ -313,7 +342,15 @@ def _substep(xp, model: RobotModel, th, vx, vy, w, tau1, tau2, dt, wheels=None):
     fwd = xp.where(skid, vx * cn + vy * sn + vdot * dt, v_new)
     vx_new = fwd * cn - lat_new * sn
     vy_new = fwd * sn + lat_new * cn
-    return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels
+    # the encoders: each wheel's mean rate over the sub-step (trapezoidal rule): its rolling
+    # rate (no slip, or a rolling wheel) or its own spin (a sliding one)
+    if wheels is None:
+        om1, om2 = (v + la * w) / r1, (v - la * w) / r2
+        end1, end2 = (v_new + la * w_new) / r1, (v_new - la * w_new) / r2
+    dphi1 = 0.5 * (om1 + end1) * dt
+    dphi2 = 0.5 * (om2 + end2) * dt
+    acc = (vdot, wdot)
+    return vx_new, vy_new, w_new, dphi1, dphi2, skid, lat_new, sol, traction, new_wheels, acc
 
 
 def _motor_line(xp, p, om, tau, lo, hi):
@@ -427,10 +464,22 @@ class BatchPlant:
             lay[pb.BodyFields.ANGULAR_VELOCITY][0],
         )
         self._cols6 = np.array([*self._state_cols[1], self._state_cols[2]], dtype=np.int64)
-        flay = pb.get_body_layout(_FORCE_FIELDS)
-        # one spare record: the static body, listed once it holds wall shapes (force ignored)
+        flay = pb.get_body_layout(_SET_FIELDS)
+        # one spare record: the static body, listed once it holds wall shapes (its row stays 0)
         self._force_rec = np.zeros((self.n + 1, flay.float_stride))
-        self._force_cols = (flay[pb.BodyFields.FORCE][0], flay[pb.BodyFields.TORQUE][0])
+        #: columns of vx, w, Fx, torque in those records (vy, Fy follow vx, Fx)
+        self._force_cols = np.array(
+            [
+                flay[f][0]
+                for f in (
+                    pb.BodyFields.VELOCITY,
+                    pb.BodyFields.ANGULAR_VELOCITY,
+                    pb.BodyFields.FORCE,
+                    pb.BodyFields.TORQUE,
+                )
+            ],
+            dtype=np.int64,
+        )
         self._set_buf = pb.Buffer()
         self._map_records()
         self._wall_owner: dict[pymunk.Segment, int] = {}
@@ -460,7 +509,7 @@ class BatchPlant:
         self.lateral_slip_m_per_s = np.zeros(self.n)
         self.traction_exceeds_friction = np.zeros(self.n, dtype=bool)
         self.normal_loads_n = np.tile(np.array(params.rest_normal_loads_n), (self.n, 1))
-        self._out1 = np.empty(13)  # the compiled one-robot sub-step's output
+        self._out1 = np.empty(15)  # the compiled one-robot sub-step's output
         self.torque_min_nm = np.full(self.n, params.motor_torque_min_nm)
         self.torque_max_nm = np.full(self.n, params.motor_torque_max_nm)
         #: friction_circle: each driven wheel's spin (rad/s) and slip state (0, +1, -1)
@@ -676,7 +725,7 @@ class BatchPlant:
         t1, t2 = self.applied_torque_nm[:, 0], self.applied_torque_nm[:, 1]
         skid_any = np.zeros(self.n, dtype=bool)
         lift_any = np.zeros(self.n, dtype=bool)
-        rec, (fc, tc) = self._force_rec, self._force_cols
+        rec, (vc, wc, fc, tc) = self._force_rec, self._force_cols
         order = self._inverse
         wheels = None
         if self.traction == "friction_circle":
@@ -684,6 +733,7 @@ class BatchPlant:
             wheels = (spin[:, 0], spin[:, 1], slip[:, 0], slip[:, 1])
         speed_line = bool(np.any(self.params.motor_no_load_speed_rad_per_s != math.inf))
         cmd = (t1, t2)
+        pred = None  # the torques changed: the first sub-step evaluates at its start
         for _ in range(n_substeps):
             th = self.pose[:, 2].copy()
             vx, vy = self.velocity_world[:, 0], self.velocity_world[:, 1]
@@ -700,19 +750,23 @@ class BatchPlant:
                     )
                     for i in (0, 1)
                 )
-            vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
-                np, model, th, vx, vy, w, t1, t2, dt, wheels
+            vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels, pred = _substep(
+                np, model, th, vx, vy, w, t1, t2, dt, wheels, pred
             )
             self.wheel_angle_rad[:, 0] += d1
             self.wheel_angle_rad[:, 1] += d2
             skid_any |= skid
             lift_any |= np.minimum(sol.n_front, sol.n_rear) < 0.0
-            # hand the new velocity to Chipmunk as the force that integrates to it
-            rec[order, fc] = self.mass * (vxn - vx) / dt
-            rec[order, fc + 1] = self.mass * (vyn - vy) / dt
-            rec[order, tc] = self.inertia * (wn - w) / dt
+            # Chipmunk moves the body with the mean velocity (trapezoidal rule), then the force
+            # takes it to the end velocity, then wall contacts act on that
+            rec[order, vc] = 0.5 * (vx + vxn)
+            rec[order, vc + 1] = 0.5 * (vy + vyn)
+            rec[order, wc] = 0.5 * (w + wn)
+            rec[order, fc] = self.mass * (vxn - vx) / (2.0 * dt)
+            rec[order, fc + 1] = self.mass * (vyn - vy) / (2.0 * dt)
+            rec[order, tc] = self.inertia * (wn - w) / (2.0 * dt)
             self._set_buf.set_float_buf(rec.reshape(-1))
-            pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
+            pb.set_space_bodies(space, _SET_FIELDS, self._set_buf)
             self._space_step(dt)
             self._read_state()
         self._diagnostics(skid_any, lat, sol, trac)
@@ -733,20 +787,19 @@ class BatchPlant:
         r1, r2 = np.ascontiguousarray(self.radii_m[:, 0]), np.ascontiguousarray(self.radii_m[:, 1])
         t1 = np.ascontiguousarray(self.applied_torque_nm[:, 0])
         t2 = np.ascontiguousarray(self.applied_torque_nm[:, 1])
-        out = np.empty((self.n, 13))
+        out = np.empty((self.n, 15))
         skid_any = np.zeros(self.n, dtype=bool)
         lift_any = np.zeros(self.n, dtype=bool)
-        fc, tc = self._force_cols
         rec = self._force_rec
-        fx = (self.mass, self.inertia, rec, self._inverse, fc, tc, self.wheel_angle_rad)
+        fx = (self.mass, self.inertia, rec, self._inverse, self._force_cols, self.wheel_angle_rad)
         fx_all = (*fx, skid_any, lift_any)
-        for _ in range(n_substeps):
+        for k in range(n_substeps):
             kernel(
                 p, wts, r1, r2, self.pose, self.velocity_world, self.w_rad_per_s, t1, t2, dt,
-                out, fx_all,
+                out, fx_all, k == 0,
             )  # fmt: skip
             self._set_buf.set_float_buf(rec.reshape(-1))
-            pb.set_space_bodies(space, _FORCE_FIELDS, self._set_buf)
+            pb.set_space_bodies(space, _SET_FIELDS, self._set_buf)
             self._space_step(dt)
             self._read_state()
         self.skidding = skid_any
@@ -787,29 +840,33 @@ class BatchPlant:
         if compiled is not None:
             prow, wts, out = self.params.matrix()[0:1], np.array(self.weights, float), self._out1
             r1, r2 = self.radii_m[0].tolist()
-        for _ in range(n_substeps):
+        pred = None  # the torques changed: the first sub-step evaluates at its start
+        for k in range(n_substeps):
             th = body.angle
             vx, vy = body.velocity
             w = body.angular_velocity
             if compiled is not None:  # the same _substep, compiled (wmr_gym._kernels)
-                compiled(prow, wts, r1, r2, th, vx, vy, w, c1, c2, dt, out)
-                vxn, vyn, wn, d1, d2, skid_f, lat, *loads, trac_f, _ = out.tolist()
+                compiled(prow, wts, r1, r2, th, vx, vy, w, c1, c2, dt, out, k == 0)
+                vxn, vyn, wn, d1, d2, skid_f, lat, *loads, trac_f, _, _, _ = out.tolist()
                 skid, trac = skid_f > 0.0, trac_f > 0.0
             else:
                 if speed_line:
                     om1, om2 = self._spins_scalar(wheels, th, vx, vy, w)
                     c1 = _motor_line(ScalarMath, p0, om1, t1_cmd, lo, hi)
                     c2 = _motor_line(ScalarMath, p0, om2, t2_cmd, lo, hi)
-                vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels = _substep(
-                    ScalarMath, model, th, vx, vy, w, c1, c2, dt, wheels
+                vxn, vyn, wn, d1, d2, skid, lat, sol, trac, wheels, pred = _substep(
+                    ScalarMath, model, th, vx, vy, w, c1, c2, dt, wheels, pred
                 )
                 loads = [sol.n_right, sol.n_left, sol.n_front, sol.n_rear]
             a1 += d1
             a2 += d2
             skid_any = skid_any or skid
             lift_any = lift_any or loads[2] < 0.0 or loads[3] < 0.0
-            body.force = (m * (vxn - vx) / dt, m * (vyn - vy) / dt)
-            body.torque = iz * (wn - w) / dt
+            # as in _step_batched: moved with the mean velocity, pushed to the end one
+            body.velocity = (0.5 * (vx + vxn), 0.5 * (vy + vyn))
+            body.angular_velocity = 0.5 * (w + wn)
+            body.force = (m * (vxn - vx) / (2.0 * dt), m * (vyn - vy) / (2.0 * dt))
+            body.torque = iz * (wn - w) / (2.0 * dt)
             self._space_step(dt)
         self.wheel_angle_rad[0] = (a1, a2)
         if speed_line:
@@ -826,8 +883,7 @@ class BatchPlant:
         self.pose[0] = (x - ox, y - oy, th)
         self.velocity_world[0] = (vx, vy)
         self.w_rad_per_s[0] = w
-        mid = th + 0.5 * w * dt
-        self.v_m_per_s[0] = vx * math.cos(mid) + vy * math.sin(mid)
+        self.v_m_per_s[0] = vx * math.cos(th) + vy * math.sin(th)
         self.skidding[0] = skid_any
         self.castor_lifted[0] = lift_any
         self.lateral_slip_m_per_s[0] = lat
@@ -916,7 +972,8 @@ class BatchPlant:
             body.position = (x + tx, y + ty)
 
     def _read_state(self) -> None:
-        """Pose, world velocity and yaw rate of every robot, and the body-frame speed v."""
+        """Pose, world velocity and yaw rate of every robot, and the body-frame speed v (along
+        the heading)."""
         buf = self._buf
         buf.clear()
         pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
@@ -925,7 +982,7 @@ class BatchPlant:
         if _kernels.NUMBA:
             w, v = np.empty(self.n), np.empty(self.n)  # new arrays, as below
             _kernels.read_state(
-                rec, self._inverse, self._cols6, self.origin, self.dt, self.pose,
+                rec, self._inverse, self._cols6, self.origin, self.pose,
                 self.velocity_world, w, v,
             )  # fmt: skip
             self.w_rad_per_s, self.v_m_per_s = w, v
@@ -936,8 +993,7 @@ class BatchPlant:
         self.pose[:, 2] = th
         self.velocity_world[:] = vel
         self.w_rad_per_s = w.copy()
-        mid = th + 0.5 * w * self.dt
-        self.v_m_per_s = vel[:, 0] * np.cos(mid) + vel[:, 1] * np.sin(mid)
+        self.v_m_per_s = vel[:, 0] * np.cos(th) + vel[:, 1] * np.sin(th)
 
     # ------------------------------------------------------------------------------------------
     def wheel_rates(self) -> np.ndarray:
