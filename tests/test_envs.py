@@ -255,3 +255,12 @@ def test_wall_follow_random_starts_never_touch_a_wall():
         gap = sim.plant.clearance_bounded(sim.walls, 1.0)
         assert gap.min() >= START_CLEARANCE_M - 1e-9, (seed, int(gap.argmin()), gap.min())
     venv.close()
+
+
+@pytest.mark.parametrize("name", ["WMRWallFollow", "WMRPointToPose", "WMRPointToPoseGoal"])
+def test_v0_ids_point_to_v1(name):
+    """v1 changed the dynamics and observation bounds: asking for v0 is Gymnasium's error
+    naming the new version, not a silently different env."""
+    with pytest.raises(gym.error.DeprecatedEnv, match=f"{name}-v1"):
+        with pytest.warns(DeprecationWarning):
+            gym.make(f"{name}-v0")

@@ -58,7 +58,8 @@ class WMRPointToPoseEnv(WMREnv):
     ## Version History
     * v1 (package 0.3.0): wall contacts resolved at the end of every physics step (a robot never
       ends one deeper than 5 mm in a wall; Chipmunk's bias velocity and warm-started impulses
-      off); a skidding robot no longer gains energy in a turn; speed and yaw-rate observation
+      off); second-order integration (midpoint velocities, trapezoidal poses); a skidding
+      robot no longer gains energy in a turn; speed and yaw-rate observation
       bounds +/-100 (were +/-40, which a crash could exceed).
     * v0: initial release.
     """
