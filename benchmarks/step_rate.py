@@ -61,20 +61,24 @@ def time_steps(env_id: str, steps: int, seed: int = 0, **kwargs) -> float:
     return dt / steps
 
 
-def time_vector_steps(env_id: str, n: int, steps: int, seed: int = 0, **kwargs) -> float:
-    """Env-steps per second of the native vector env of ``n`` sub-envs over ``steps`` steps."""
+def time_vector_steps(
+    env_id: str, n: int, steps: int, seed: int = 0, **kwargs
+) -> tuple[float, float]:
+    """Env-steps per second of the native vector env of ``n`` sub-envs over ``steps`` steps:
+    by the wall clock, and by this process's CPU time (less sensitive to other jobs on a shared
+    machine, though not immune: they share caches and cores)."""
     venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     venv.reset(seed=seed)
     venv.action_space.seed(seed)
     actions = [venv.action_space.sample() for _ in range(steps)]
     if isinstance(venv.single_action_space, gym.spaces.Box):
         actions = [0.3 * a for a in actions]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for a in actions:
         venv.step(a)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     venv.close()
-    return n * steps / dt
+    return n * steps / dt, n * steps / max(cpu, 1e-9)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -115,11 +119,12 @@ def main(argv: list[str] | None = None) -> dict:
     ]
     vec_ids = [c[0] for c in vec_cfg]
     vec: dict[tuple[str, int], list[float]] = {(e, n): [] for e in vec_ids for n in args.vector_n}
+    vec_cpu: dict[tuple[str, int], list[float]] = {k: [] for k in vec}
     if _kernels.NUMBA:  # compile before timing
         _kernels.plant_substep()
         for env_id in wmr_gym.ENV_IDS:
             time_steps(env_id, 20)
-            time_vector_steps(env_id, 2, 5)
+            time_vector_steps(env_id, 2, 5)  # (compile and load the kernels)
     for _ in range(args.rounds):
         for label, env_id, kw, on in configs:
             with kernels(on):
@@ -127,7 +132,9 @@ def main(argv: list[str] | None = None) -> dict:
         for n in args.vector_n:
             for label, env_id, on in vec_cfg:
                 with kernels(on):
-                    vec[(label, n)].append(time_vector_steps(env_id, n, args.vector_steps))
+                    wall, cpu = time_vector_steps(env_id, n, args.vector_steps)
+                    vec[(label, n)].append(wall)
+                    vec_cpu[(label, n)].append(cpu)
     med = {i: statistics.median(v) for i, v in samples.items()}
     base = med["CartPole-v1"]
     print(
@@ -154,12 +161,13 @@ def main(argv: list[str] | None = None) -> dict:
     if args.vector_n:
         print()
         print(f"native vector envs, {args.vector_steps} vector steps per round:")
-        print("| env | N | median env-steps/s | CartPole's / ours |")
-        print("|---|---|---|---|")
+        print("| env | N | median env-steps/s | CartPole's / ours | by CPU time |")
+        print("|---|---|---|---|---|")
         for n in args.vector_n:
             cart = statistics.median(vec[("CartPole-v1", n)])
             for env_id in vec_ids:
                 rate = statistics.median(vec[(env_id, n)])
+                rate_cpu = statistics.median(vec_cpu[(env_id, n)])
                 vrows.append(
                     {
                         "env": env_id,
@@ -167,9 +175,10 @@ def main(argv: list[str] | None = None) -> dict:
                         "median_env_steps_per_s": rate,
                         "cartpole_over_ours": cart / rate,
                         "rounds_env_steps_per_s": vec[(env_id, n)],
+                        "median_env_steps_per_cpu_s": rate_cpu,
                     }
                 )
-                print(f"| {env_id} | {n} | {rate:,.0f} | {cart / rate:.1f} |")
+                print(f"| {env_id} | {n} | {rate:,.0f} | {cart / rate:.1f} | {rate_cpu:,.0f} |")
     out = {
         "machine": platform.platform(),
         "numba": _kernels.NUMBA,
