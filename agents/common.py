@@ -185,3 +185,92 @@ def check_output_dir(path: str | os.PathLike, flag: str) -> str | None:
     except OSError as e:
         return f"{flag} {p}: {probe} cannot be written ({e.strerror or e})"
     return None
+
+
+#: gym.make's own keywords that may come with the env options (rl-zoo3 passes them alike)
+MAKE_KWARGS = frozenset({"max_episode_steps"})
+
+
+def env_option_names(env_id: str) -> frozenset[str]:
+    """Every option ``gym.make(env_id, ...)`` takes: the options of every wmr_gym env
+    (:data:`wmr_gym.envs.core.COMMON_OPTIONS`: load, noise, randomisation, traction, ...), the
+    task's own (its constructor's keywords) and :data:`MAKE_KWARGS`."""
+    import inspect
+
+    import gymnasium as gym
+
+    from wmr_gym.envs.core import COMMON_OPTIONS
+
+    name = env_id.split(":", 1)[1] if env_id.startswith("wmr_gym:") else env_id
+    env = gym.make(name)
+    try:
+        task_cls = type(env.unwrapped.task)
+    finally:
+        env.close()
+    own: set[str] = set()
+    for cls in task_cls.__mro__:
+        init = cls.__dict__.get("__init__")
+        if init is None:
+            continue
+        for p in list(inspect.signature(init).parameters.values())[2:]:  # (self, n, ...)
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
+                own.add(p.name)
+    return frozenset(COMMON_OPTIONS | own | MAKE_KWARGS)
+
+
+def env_kwarg(text: str) -> tuple[str, Any]:
+    """An argparse ``type`` for one ``--env-kwargs`` item, rl-zoo3's ``KEY:VALUE``: the value
+    is a Python literal (``0.5``, ``True``, ``"{'mass_kg': 2.0}"``, ``dict(a=1)``), or the
+    text itself where it is none (``traction:friction_circle``). rl-zoo3 ``eval``s the value;
+    here nothing is run."""
+    key, sep, value = text.partition(":")
+    if not sep or not key.isidentifier():
+        raise argparse.ArgumentTypeError(
+            f"takes KEY:VALUE items (rl-zoo3's syntax, e.g. sensor_noise:0.5), got {text!r}"
+        )
+    try:
+        return key, parse_literal(value)
+    except (ValueError, SyntaxError, TypeError):
+        return key, value
+
+
+env_kwarg.__name__ = "KEY:VALUE"
+
+
+def add_env_kwargs_argument(ap: argparse.ArgumentParser) -> None:
+    """``--env-kwargs KEY:VALUE ...`` (rl-zoo3's flag) on ``ap``; read it with
+    :func:`env_kwargs_of` and check it with :func:`check_env_kwargs`."""
+    ap.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        type=env_kwarg,
+        default=None,
+        metavar="KEY:VALUE",
+        help="env options, rl-zoo3's syntax (e.g. load_mass_kg:5 sensor_noise:0.5 "
+        "domain_randomization:True traction:friction_circle); a bad key or value is an error",
+    )
+
+
+def env_kwargs_of(args: argparse.Namespace) -> dict[str, Any]:
+    """``--env-kwargs`` as a dict (the last of a repeated key wins, as in rl-zoo3)."""
+    return dict(args.env_kwargs or [])
+
+
+def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], flag: str) -> str | None:
+    """``None`` if ``gym.make(env_id, **env_kwargs)`` works, else the error naming the bad key
+    (with the env's options) or the env's own error naming the bad value."""
+    import gymnasium as gym
+
+    known = env_option_names(env_id)
+    unknown = sorted(set(env_kwargs) - known)
+    if unknown:
+        return (
+            f"{flag}: {env_id} has no option {unknown[0]!r}; its options are "
+            f"{', '.join(sorted(known))}"
+        )
+    name = env_id.split(":", 1)[1] if env_id.startswith("wmr_gym:") else env_id
+    try:
+        gym.make(name, **env_kwargs).close()
+    except (TypeError, ValueError) as e:
+        return f"{flag} {env_kwargs!r} for {env_id}: {e}"
+    return None

@@ -54,8 +54,11 @@ import yaml
 
 from .common import (
     VEC_ENV_KINDS,
+    add_env_kwargs_argument,
+    check_env_kwargs,
     check_output_dir,
     check_wmr_env,
+    env_kwargs_of,
     fail,
     finite_at_least,
     int_at_least,
@@ -366,7 +369,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="also checkpoint when this much wall time has passed since the last checkpoint "
         "(a killed run loses at most this much)",
     )
+    ap.add_argument(
+        "-P",
+        "--progress",
+        action="store_true",
+        help="show the progress bar (rl-zoo3's flag; here the bar is on by default)",
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument(
+        "-tb",
+        "--tensorboard-log",
+        default="",
+        metavar="DIR",
+        help="TensorBoard logs in DIR/<env>/ (rl-zoo3's layout); default <run>/tb/",
+    )
+    ap.add_argument(
+        "--num-threads",
+        type=_num_threads,
+        default=1,
+        help="PyTorch threads (default 1; -1: PyTorch's default, as rl-zoo3's -1)",
+    )
+    add_env_kwargs_argument(ap)
     ap.add_argument("--device", default="cpu")
     ap.add_argument(
         "--bc-transitions",
@@ -395,6 +418,14 @@ def build_parser() -> argparse.ArgumentParser:
         "demonstrations fixed during PPO (the cloned policy's inputs stay put)",
     )
     return ap
+
+
+def _num_threads(text: str) -> int:
+    """An argparse ``type``: -1 (PyTorch's default) or an integer >= 1."""
+    value = int_at_least(-1)(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("must be -1 (PyTorch's default) or >= 1, got 0")
+    return value
 
 
 def save_model(model: Any, path: Path) -> None:
@@ -505,9 +536,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     problem = check_wmr_env(args.env)
     if problem:
         ap.error(f"--env: {problem}")
-    problem = check_output_dir(args.log_folder, "--log-folder")
-    if problem:
-        ap.error(problem)
+    for flag, folder in (("--log-folder", args.log_folder), ("-tb", args.tensorboard_log)):
+        problem = check_output_dir(folder, flag) if folder else None
+        if problem:
+            ap.error(problem)
+    if args.progress and args.no_progress:
+        ap.error("-P/--progress and --no-progress contradict each other")
     try:
         hp = load_hyperparams(args.algo, args.env, args.conf_file)
     except (FileNotFoundError, KeyError, yaml.YAMLError) as e:
@@ -523,6 +557,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if not sep or not key:
             ap.error(f"-params takes KEY:VALUE, got {item!r}")
         hp[key], origin[key] = value, f"-params {item}"
+    cli_env_kwargs = env_kwargs_of(args)
+    if cli_env_kwargs:  # rl-zoo3's --env-kwargs: over the file's env_kwargs, key by key
+        file_kwargs = parse_literal_or_keep(hp.get("env_kwargs")) or {}
+        if not isinstance(file_kwargs, dict):
+            ap.error(f"{origin.get('env_kwargs')}: env_kwargs must be a dict, got {file_kwargs!r}")
+        hp["env_kwargs"] = {**file_kwargs, **cli_env_kwargs}
+        origin["env_kwargs"] = "--env-kwargs"
     try:
         n_envs, n_timesteps, env_kwargs, normalize, algo_kwargs = check_hyperparams(
             hp, origin, args.algo
@@ -543,11 +584,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     from .policy import ModelLoadError, SpaceMismatchError, check_spaces, load_model
 
+    # the env options are the env's to check; here so that they fail early, named
+    problem = check_env_kwargs(args.env, env_kwargs, origin.get("env_kwargs", "env_kwargs"))
+    if problem:
+        fail(problem)
+    args.env_kwargs = env_kwargs  # (args.yml: what rl-zoo3's enjoy makes its env with)
     entry = args.env if ":" in args.env else f"wmr_gym:{args.env}"
-    try:  # the env options are the env's to check; here only so that they fail early
-        probe = gym.make(entry, **env_kwargs)
-    except (TypeError, ValueError) as e:
-        fail(f"env_kwargs {env_kwargs!r} for {args.env}: {e}")
+    probe = gym.make(entry, **env_kwargs)
     problem = check_env_fit(probe, args.env, hp.get("policy", "MlpPolicy"), n_envs, algo_kwargs)
     if problem:
         fail(problem)
@@ -584,7 +627,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 fail(f"--trained-agent: statistics {stats_path} {problem} ({args.env}'s)")
     probe.close()
 
-    torch.set_num_threads(1)
+    if args.num_threads > 0:
+        torch.set_num_threads(args.num_threads)
     log_folder = Path(args.log_folder)
     created: list[Path] = []  # the folders this run makes, deepest last
     d = log_folder / args.algo
@@ -634,9 +678,14 @@ def _train(
     env_kwargs, normalize, algo_kwargs = plan.env_kwargs, plan.normalize, plan.algo_kwargs
     algo_cls = _algo_class(args.algo)
 
-    (run / "config.yml").write_text(yaml.safe_dump(_plain(hp), sort_keys=True))
-    (run / "args.yml").write_text(yaml.safe_dump(vars(args), sort_keys=True))
-    (run / "command.txt").write_text(
+    # rl-zoo3's layout: <run>/<env>/{config.yml, args.yml, command.txt, vecnormalize.pkl}, read
+    # by rl_zoo3.enjoy (get_saved_hyperparams: normalize, env_kwargs; args.yml: env_kwargs)
+    params = run / args.env
+    params.mkdir(exist_ok=True)
+    config = {k: v for k, v in hp.items() if not (k == "replay_buffer_class" and v is None)}
+    (params / "config.yml").write_text(yaml.safe_dump(_plain(config), sort_keys=True))
+    (params / "args.yml").write_text(yaml.safe_dump(_plain(vars(args)), sort_keys=True))
+    (params / "command.txt").write_text(
         " ".join(
             shlex.quote(a)
             for a in [
@@ -671,12 +720,13 @@ def _train(
             **{k: v for k, v in norm.items() if k != "norm_reward"},
         )
 
+    tb_log = str(Path(args.tensorboard_log) / args.env) if args.tensorboard_log else str(run / "tb")
     if args.trained_agent:
         model = algo_cls.load(
             str(args.trained_agent),
             env=venv,
             device=args.device,
-            tensorboard_log=str(run / "tb"),
+            tensorboard_log=tb_log,
         )
         if args.algo == "sac":  # the replay buffer is not saved: refill it before updating
             model.learning_starts = model.num_timesteps + int(
@@ -688,7 +738,7 @@ def _train(
             venv,
             seed=args.seed,
             device=args.device,
-            tensorboard_log=str(run / "tb"),
+            tensorboard_log=tb_log,
             verbose=0,
             **_sb3_kwargs(algo_kwargs),
         )
@@ -780,8 +830,11 @@ def _train(
     def save() -> None:
         save_model(model, final)
         if normalize:
-            (run / args.env).mkdir(exist_ok=True)
-            save_stats(run / args.env / "vecnormalize.npz")
+            save_stats(params / "vecnormalize.npz")
+            # rl-zoo3 reads only an SB3 pickle (VecNormalize.load); ours read the npz above
+            tmp = params / "vecnormalize.pkl.tmp"
+            venv.save(str(tmp))
+            tmp.replace(params / "vecnormalize.pkl")
 
     # Ctrl-C / SIGTERM: a KeyboardInterrupt raised inside pymunk's C callbacks would be swallowed
     # there, so the handler only raises a flag, and a callback stops training at the next step

@@ -54,9 +54,9 @@ def test_training_smoke_writes_a_complete_run(trained):
     tmp, proc = trained
     run = tmp / "ppo" / "WMRPointToPose-v1_1"
     for f in (
-        "config.yml",
-        "args.yml",
-        "command.txt",
+        "WMRPointToPose-v1/config.yml",  # rl-zoo3's layout: <run>/<env>/
+        "WMRPointToPose-v1/args.yml",
+        "WMRPointToPose-v1/command.txt",
         "WMRPointToPose-v1.zip",
         "WMRPointToPose-v1/vecnormalize.npz",
         "best_model.zip",
@@ -66,7 +66,8 @@ def test_training_smoke_writes_a_complete_run(trained):
         assert (run / f).is_file(), f
     assert list((run / "checkpoints").glob("model_*_steps.zip"))
     assert list((run / "checkpoints").glob("model_vecnormalize_*_steps.npz"))
-    assert not list(run.rglob("*.pkl"))  # no statistics that would run code on load
+    # the one pickle is rl-zoo3's (it reads nothing else); our loader reads the npz beside it
+    assert list(run.rglob("*.pkl")) == [run / "WMRPointToPose-v1" / "vecnormalize.pkl"]
     assert list((run / "tb").iterdir())  # TensorBoard logs
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["num_timesteps"] == 512 and summary["timesteps_per_s"] > 0
@@ -266,7 +267,7 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
     assert bc["transitions"] == 600 and bc["mse"] < 0.05
     import yaml
 
-    cfg = yaml.safe_load((run / "config.yml").read_text())
+    cfg = yaml.safe_load((run / "WMRPointToPose-v1" / "config.yml").read_text())
     assert cfg["learning_rate"] == 1e-4 and cfg["n_epochs"] == 2
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["behaviour_cloning"]["transitions"] == 600
@@ -651,3 +652,83 @@ def test_learning_curve_script_plots_a_runs_evaluations(goal_run, tmp_path):
     again = tmp_path / "d.png"
     plot_curves(["--from-data", str(data), "--out", str(again)])
     assert again.stat().st_size > 0
+
+
+def _rl_zoo3_replay(folder, env_id, algo="ppo", load_best=False, seed=3, steps=150):
+    """rl_zoo3.enjoy's loading, call for call (get_model_path, get_saved_hyperparams,
+    create_test_env, ALGOS[algo].load): the env it makes, the model, and its actions on ``steps``
+    steps of episode ``seed`` (with the raw observations, for comparison)."""
+    pytest.importorskip("rl_zoo3")
+    from huggingface_sb3 import EnvironmentName
+    from rl_zoo3 import ALGOS, create_test_env, get_saved_hyperparams
+    from rl_zoo3.utils import get_model_path
+
+    name = EnvironmentName(env_id)
+    _, model_path, log_path = get_model_path(0, str(folder), algo, name, load_best)
+    hyperparams, stats_path = get_saved_hyperparams(
+        os.path.join(log_path, name), norm_reward=False, test_mode=True
+    )
+    hyperparams.pop("env_kwargs", None)
+    env = create_test_env(
+        name.gym_id, n_envs=1, stats_path=stats_path, seed=seed, should_render=False,
+        hyperparams=hyperparams, env_kwargs={},
+    )
+    custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
+    model = ALGOS[algo].load(model_path, custom_objects=custom, device="cpu")
+    obs, actions, raw = env.reset(), [], []
+    for _ in range(steps):
+        a, _ = model.predict(obs, deterministic=True)
+        actions.append(a[0])
+        raw.append(env.get_original_obs()[0] if hasattr(env, "get_original_obs") else obs[0])
+        obs, _, done, _ = env.step(a)
+        if done[0]:
+            break
+    env.close()
+    return env, model_path, np.array(actions), np.array(raw)
+
+
+def _our_actions(model_path, env_id, seed, n):
+    pol = load_policy(model_path, env=env_id)
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=seed)
+    out = []
+    for _ in range(n):
+        a, _ = pol.predict(obs)
+        out.append(a)
+        obs, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            break
+    return pol, np.array(out)
+
+
+def test_an_agents_train_run_replays_through_rl_zoo3_with_its_normalisation(trained):
+    """rl-zoo3 finds <run>/<env>/config.yml (normalize), args.yml and vecnormalize.pkl, so its
+    enjoy runs the policy on normalised observations, acting step for step as our loader does."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.normalization import load_npz
+
+    tmp, _ = trained
+    env, model_path, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1")
+    assert model_path.endswith("ppo/WMRPointToPose-v1_1/WMRPointToPose-v1.zip")
+    assert isinstance(env, VecNormalize) and not env.training and not env.norm_reward
+    ours = load_npz(tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1" / "vecnormalize.npz")
+    np.testing.assert_array_equal(env.obs_rms.mean, ours.obs_mean)
+    np.testing.assert_array_equal(env.obs_rms.var, ours.obs_var)
+    assert not np.allclose(ours.normalize(raw[0]), raw[0])  # the statistics matter
+    pol, our_actions = _our_actions(model_path, "WMRPointToPose-v1", 3, len(zoo_actions))
+    assert pol.stats.source.endswith("vecnormalize.npz")  # ours never reads the pickle
+    np.testing.assert_allclose(zoo_actions, our_actions, rtol=1e-5, atol=1e-6)
+
+
+def test_rl_zoo3_enjoy_command_replays_an_agents_train_run(trained, monkeypatch, capsys):
+    pytest.importorskip("rl_zoo3")
+    from rl_zoo3.enjoy import enjoy
+
+    tmp, _ = trained
+    argv = ["enjoy", "--algo", "ppo", "--env", "WMRPointToPose-v1", "--gym-packages", "wmr_gym"]
+    argv += ["-f", str(tmp), "--exp-id", "1", "--no-render", "-n", "20", "--num-threads", "1"]
+    monkeypatch.setattr(sys, "argv", argv)
+    enjoy()
+    out = capsys.readouterr().out
+    assert "Loading running average" in out, out
