@@ -2,6 +2,7 @@
 
     python -m agents.evaluate PATH --env ID [--episodes 100] [--seed 0] [--json out.json]
         [--gif episode.gif] [--png trajectories.png] [--no-normalize]
+        [--env-kwargs KEY:VALUE ...]   # e.g. load_mass_kg:5 sensor_noise:0.5 (rl-zoo3's syntax)
 
 The model's VecNormalize statistics are looked up beside it in every layout ``agents.train``,
 SB3 and rl-zoo3 write (``agents.normalization``); missing or unreadable statistics, a model
@@ -30,7 +31,15 @@ import gymnasium as gym
 
 from wmr_gym.evaluation import METRICS, run_episode, summarize
 
-from .common import check_output_file, check_wmr_env, fail, int_at_least
+from .common import (
+    add_env_kwargs_argument,
+    check_env_kwargs,
+    check_output_file,
+    check_wmr_env,
+    env_kwargs_of,
+    fail,
+    int_at_least,
+)
 from .normalization import find_stats
 from .policy import ModelLoadError, load_policy
 
@@ -172,8 +181,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         help="run the model on raw observations, without VecNormalize statistics (only for a "
         "model trained without them; by default missing statistics are an error)",
     )
+    add_env_kwargs_argument(ap)
     args = ap.parse_args(argv)
     problem = check_wmr_env(args.env)
+    if problem:
+        ap.error(problem)
+    env_kwargs = env_kwargs_of(args)
+    problem = check_env_kwargs(args.env, env_kwargs, "--env-kwargs") if env_kwargs else None
     if problem:
         ap.error(problem)
     for flag, value in (("--json", args.json), ("--gif", args.gif), ("--png", args.png)):
@@ -183,8 +197,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for flag, value, module in (("--gif", args.gif, "imageio"), ("--png", args.png, "matplotlib")):
         if value and importlib.util.find_spec(module) is None:
             ap.error(f"{flag} needs {module}, which is not installed")
+    env = gym.make(args.env, **env_kwargs)
     try:
-        policy = load_policy(args.path, env=args.env, normalize=not args.no_normalize)
+        policy = load_policy(args.path, env=env, normalize=not args.no_normalize)
     except ModelLoadError as e:
         fail(str(e))
     if args.no_normalize:
@@ -195,7 +210,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 f"normalisation statistics {unused} are beside it",
                 file=sys.stderr,
             )
-    env = gym.make(args.env)
     try:
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
@@ -221,6 +235,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     summary = summarize(records)
     summary.update(
         env=args.env,
+        env_kwargs=env_kwargs,
         model=str(args.path),
         seed=args.seed,
         statistics=policy.stats.source if policy.stats is not None else None,
@@ -243,9 +258,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         }
         Path(args.json).write_text(json.dumps(out, indent=2))
     if args.png:
-        plot_trajectories(records, Path(args.png), f"{args.env}: {Path(args.path).name}")
+        plot_trajectories(
+            records, Path(args.png), f"{args.env}: {Path(args.path).name}", env_kwargs
+        )
     if args.gif:
-        write_gif(args.env, policy, args.seed, Path(args.gif))
+        write_gif(args.env, policy, args.seed, Path(args.gif), env_kwargs)
     return summary
 
 

@@ -360,7 +360,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
     :func:`agents.policy.load_policy`, as the benchmark loads it) are errors. With the default
     envs a point-to-pose-only controller is skipped on wall following, with a note.
     """
-    from agents.common import check_output_dir, check_wmr_env, fail
+    from agents.common import check_env_kwargs, check_output_dir, check_wmr_env, env_kwargs_of, fail
 
     if args.seed < 0:
         ap.error(f"argument --seed: must be >= 0, got {args.seed}")
@@ -369,6 +369,10 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
         problem = check_wmr_env(e)
         if problem:
             ap.error(f"--env: {problem}")
+        kwargs = env_kwargs_of(args)
+        problem = check_env_kwargs(e, kwargs, "--env-kwargs") if kwargs else None
+        if problem:
+            ap.error(problem)
     problem = check_output_dir(args.out, "--out")
     if problem:
         ap.error(problem)
@@ -433,6 +437,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--no-progress", action="store_true")
+    from agents.common import add_env_kwargs_argument, env_kwargs_of
+
+    add_env_kwargs_argument(ap)  # the same options for every env and controller
     args = ap.parse_args(argv)
     validate_args(ap, args)
     if args.episodes < 1:
@@ -465,7 +472,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     t0 = time.perf_counter()
     failure = None
     for env_id in envs:
-        env = gym.make(env_id)
+        env = gym.make(env_id, **env_kwargs_of(args))
         p2p = is_point_to_pose(env_id)
         for spec in specs:
             try:

@@ -78,6 +78,12 @@ def test_train_refuses_bad_arguments_before_writing_anything(tmp_path, args, nam
         (("--checkpoint-minutes", "0"), ["--checkpoint-minutes", "0"]),
         (("--eval-episodes", "0"), ["--eval-episodes", "0"]),
         (("-i", "no_such_model.zip"), ["no_such_model.zip", "does not exist"]),
+        (("--env-kwargs", "load:5"), ["--env-kwargs", "'load'", "load_mass_kg"]),
+        (("--env-kwargs", "traction:grip"), ["--env-kwargs", "traction", "'grip'"]),
+        (("--env-kwargs", "sensor_noise:-1"), ["sensor_noise", "-1"]),
+        (("--env-kwargs", "sensor_noise"), ["--env-kwargs", "KEY:VALUE", "sensor_noise"]),
+        (("--num-threads", "0"), ["--num-threads", "0"]),
+        (("-P", "--no-progress"), ["--progress", "--no-progress"]),
     ],
 )
 def test_train_refuses_bad_arguments_in_process(tmp_path, capsys, args, named):
@@ -161,6 +167,8 @@ def test_a_run_that_fails_before_training_leaves_no_folder(tmp_path):
         (("--seed", "-5"), ["--seed", "-5"]),
         (("--episodes", "0"), ["--episodes", "0"]),
         (("--env", "CartPole-v1"), ["CartPole-v1"]),
+        (("--env-kwargs", "load_kg:5"), ["--env-kwargs", "'load_kg'", "load_mass_kg"]),
+        (("--env-kwargs", "domain_randomization:maybe"), ["domain_randomization", "maybe"]),
     ],
 )
 def test_evaluate_refuses_bad_arguments(capsys, args, named):
@@ -267,6 +275,8 @@ def test_evaluate_model_for_another_env_names_both_spaces():
             ["baseline:time_optimal", "WMRWallFollow-v1"],
         ),
         (("--seed", "-5"), ["--seed", "-5"]),
+        (("--env-kwargs", "load:5"), ["--env-kwargs", "'load'", "load_mass_kg"]),
+        (("--env-kwargs", "traction:grip"), ["traction", "'grip'"]),
     ],
 )
 def test_benchmark_refuses_what_would_be_an_empty_or_wrong_benchmark(tmp_path, capsys, args, named):
@@ -378,3 +388,53 @@ def test_a_missing_extra_is_named_not_a_traceback(monkeypatch, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "wmr-gym[train]" in err and "yaml" in err
+
+
+def test_env_kwargs_take_rl_zoo3_syntax_and_reach_the_env(monkeypatch, tmp_path):
+    """``KEY:VALUE`` items as rl-zoo3 writes them (literals; a bare word is a string), given to
+    the env that agents.evaluate and the benchmark make."""
+    import argparse
+
+    import gymnasium as gym
+
+    from agents.common import add_env_kwargs_argument, env_kwargs_of
+
+    ap = argparse.ArgumentParser()
+    add_env_kwargs_argument(ap)
+    args = ap.parse_args(
+        ["--env-kwargs", "load_mass_kg:5", "traction:friction_circle", "domain_randomization:True"]
+    )
+    want = {"load_mass_kg": 5, "traction": "friction_circle", "domain_randomization": True}
+    assert env_kwargs_of(args) == want
+    made = []
+    real_make = gym.make
+
+    def spy(env_id, **kwargs):
+        made.append((env_id, kwargs))
+        return real_make(env_id, **kwargs)
+
+    monkeypatch.setattr(gym, "make", spy)
+    from benchmarks.compare import main
+
+    main(
+        ["--env", "WMRPointToPose-v1", "--controller", "baseline", "--episodes", "1"]
+        + ["--no-plots", "--no-progress", "--out", str(tmp_path / "out")]
+        + ["--env-kwargs", "load_mass_kg:5", "traction:friction_circle"]
+    )
+    wanted = {"load_mass_kg": 5, "traction": "friction_circle"}
+    assert ("WMRPointToPose-v1", wanted) in made
+
+
+@needs_pretrained
+def test_evaluate_runs_the_episodes_with_the_env_kwargs(tmp_path, capsys):
+    import json
+
+    from agents.evaluate import main
+
+    out = tmp_path / "e.json"
+    argv = [P2P, "--env", "WMRPointToPose-v1", "--episodes", "2", "--json", out]
+    code, msg, _ = call(main, [*argv, "--env-kwargs", "max_episode_steps:7"], capsys)
+    assert code == 0, msg
+    d = json.loads(out.read_text())
+    assert d["summary"]["env_kwargs"] == {"max_episode_steps": 7}
+    assert [e["steps"] for e in d["episodes"]] == [7, 7]  # the pretrained policy needs ~140
