@@ -732,3 +732,38 @@ def test_rl_zoo3_enjoy_command_replays_an_agents_train_run(trained, monkeypatch,
     enjoy()
     out = capsys.readouterr().out
     assert "Loading running average" in out, out
+
+
+@pytest.fixture(scope="module")
+def zoo_run(tmp_path_factory):
+    """A real rl-zoo3 training run (256 timesteps, one evaluation) on our hyperparameter file."""
+    pytest.importorskip("rl_zoo3")
+    tmp = tmp_path_factory.mktemp("zoo")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "WMRPointToPose-v1"]
+    cmd += ["--gym-packages", "wmr_gym", "-conf", str(ROOT / "agents/hyperparams/ppo.yml")]
+    cmd += ["-params", "n_envs:2", "n_steps:128", "batch_size:64", "n_epochs:1", "-n", "256"]
+    cmd += ["--eval-freq", "256", "--eval-episodes", "1", "--num-threads", "1", "--seed", "0"]
+    cmd += ["-f", str(tmp), "--verbose", "0"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run = tmp / "ppo" / "WMRPointToPose-v1_1"
+    assert (run / "best_model.zip").is_file() and (run / "WMRPointToPose-v1.zip").is_file()
+    assert (run / "WMRPointToPose-v1" / "vecnormalize.pkl").is_file()
+    return tmp, run
+
+
+def test_rl_zoo3_best_model_is_evaluated_with_its_statistics(zoo_run, capsys):
+    """rl-zoo3's best_model.zip with <run>/<env>/vecnormalize.pkl: our loader finds the pickle
+    and acts as rl-zoo3's own enjoy --load-best does, step for step; agents.evaluate too."""
+    from agents.evaluate import main
+
+    tmp, run = zoo_run
+    env, model_path, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1", load_best=True)
+    assert model_path.endswith("best_model.zip")
+    pol, our_actions = _our_actions(model_path, "WMRPointToPose-v1", 3, len(zoo_actions))
+    assert pol.stats.source == str(run / "WMRPointToPose-v1" / "vecnormalize.pkl")
+    assert not np.allclose(pol.stats.normalize(raw[0]), raw[0])  # the statistics matter
+    np.testing.assert_allclose(zoo_actions, our_actions, rtol=1e-5, atol=1e-6)
+    summary = main([str(run / "best_model.zip"), "--env", "WMRPointToPose-v1", "--episodes", "1"])
+    assert summary["statistics"] == str(run / "WMRPointToPose-v1" / "vecnormalize.pkl")
+    assert summary["episodes"] == 1
