@@ -3,6 +3,11 @@
     python -m agents.train --env WMRWallFollow-v1 --algo ppo [--n-timesteps N] [--seed S]
         [--log-folder logs] [--vec-env native|dummy|subproc] [--trained-agent PATH]
     python -m agents.train --env WMRPointToPoseGoal-v1 --algo sac   # SAC + HER
+        [-P/--progress | --no-progress] [-tb DIR] [--num-threads N] [--env-kwargs KEY:VALUE ...]
+
+Flags shared with rl-zoo3's ``train.py`` mean the same (``-n``, ``-params``, ``-f``, ``-conf``,
+``-i``, ``-P``, ``-tb``, ``--num-threads``, ``--env-kwargs`` in rl-zoo3's ``KEY:VALUE`` syntax,
+over the file's ``env_kwargs`` key by key; an unknown option is an error naming it).
 
 SAC on the goal-conditioned id uses SB3's ``HerReplayBuffer`` (``replay_buffer_class`` and
 ``replay_buffer_kwargs`` in ``agents/hyperparams/sac.yml``, rl-zoo3's format) with the
@@ -20,13 +25,16 @@ the command line overrides ``n_timesteps``, ``n_envs`` and, with ``-params KEY:V
 other. Every argument and hyperparameter is checked before anything is written (a bad one is a
 one-line error naming it, exit code 2), and so are the log folder's writability and, with
 ``--trained-agent``, the model's spaces and statistics. Each run writes, in
-``<log-folder>/<algo>/<env>_<k>/``: ``config.yml`` (the hyperparameters used), ``args.yml`` (the
-command-line arguments), ``command.txt``, TensorBoard logs, checkpoints in ``checkpoints/``
+``<log-folder>/<algo>/<env>_<k>/`` (rl-zoo3's layout): ``<env>/config.yml`` (the hyperparameters
+used), ``<env>/args.yml`` (the command-line arguments, ``env_kwargs`` as used),
+``<env>/command.txt``, TensorBoard logs (``tb/``, or ``-tb DIR``: ``DIR/<env>/``), checkpoints in
+``checkpoints/``
 (``model_<n>_steps.zip`` with ``model_vecnormalize_<n>_steps.npz``) every ``--save-freq``
 timesteps and at least every ``--checkpoint-minutes`` of wall time, ``best_model.zip`` (with
 ``best_model.vecnormalize.npz``) from the evaluation callback, and the final ``<env>.zip`` with
-``<env>/vecnormalize.npz``. The statistics are plain arrays (``agents.normalization``), never
-pickles. Ctrl-C (or SIGTERM) saves the model and the statistics, then exits with 130 (143). A
+``<env>/vecnormalize.npz``. The statistics are plain arrays (``agents.normalization``); the one
+pickle, ``<env>/vecnormalize.pkl`` (an SB3 ``VecNormalize.save``), is written only for
+``rl_zoo3.enjoy``, which reads nothing else, and is never read by our loader. Ctrl-C (or SIGTERM) saves the model and the statistics, then exits with 130 (143). A
 run that fails before its first training step leaves no folder behind. ``--trained-agent``
 resumes from a saved model (its statistics are found as ``agents.evaluate`` finds them).
 The envs' native vector env is the default (``--vec-env native``: N robots in one process and one
@@ -727,6 +735,12 @@ def _train(
             env=venv,
             device=args.device,
             tensorboard_log=tb_log,
+            # check_spaces (in main) passed: shapes and dtypes match, bounds may differ (a v0
+            # model on a v1 id), which the policy does not read; SB3 would refuse them
+            custom_objects={
+                "observation_space": venv.observation_space,
+                "action_space": venv.action_space,
+            },
         )
         if args.algo == "sac":  # the replay buffer is not saved: refill it before updating
             model.learning_starts = model.num_timesteps + int(

@@ -670,8 +670,13 @@ def _rl_zoo3_replay(folder, env_id, algo="ppo", load_best=False, seed=3, steps=1
     )
     hyperparams.pop("env_kwargs", None)
     env = create_test_env(
-        name.gym_id, n_envs=1, stats_path=stats_path, seed=seed, should_render=False,
-        hyperparams=hyperparams, env_kwargs={},
+        name.gym_id,
+        n_envs=1,
+        stats_path=stats_path,
+        seed=seed,
+        should_render=False,
+        hyperparams=hyperparams,
+        env_kwargs={},
     )
     custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
     model = ALGOS[algo].load(model_path, custom_objects=custom, device="cpu")

@@ -438,3 +438,15 @@ def test_evaluate_runs_the_episodes_with_the_env_kwargs(tmp_path, capsys):
     d = json.loads(out.read_text())
     assert d["summary"]["env_kwargs"] == {"max_episode_steps": 7}
     assert [e["steps"] for e in d["episodes"]] == [7, 7]  # the pretrained policy needs ~140
+
+
+@needs_pretrained
+def test_train_resumes_a_shipped_policy_whose_bounds_differ(tmp_path):
+    """The shipped v0-era policies differ from the v1 ids in observation bounds only: check_spaces
+    warns, and the run resumes (SB3's own check would refuse the bounds)."""
+    logs = tmp_path / "logs"
+    args = ["--env", "WMRPointToPose-v1", "-i", P2P, "--n-envs", "2", "-params", "n_steps:64"]
+    args += ["-n", "128", "-f", logs, "--no-progress", "--eval-freq", "100000"]
+    proc = run("agents.train", *args)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert (logs / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip").is_file()
