@@ -654,42 +654,64 @@ def test_learning_curve_script_plots_a_runs_evaluations(goal_run, tmp_path):
     assert again.stat().st_size > 0
 
 
-def _rl_zoo3_replay(folder, env_id, algo="ppo", load_best=False, seed=3, steps=150):
-    """rl_zoo3.enjoy's loading, call for call (get_model_path, get_saved_hyperparams,
-    create_test_env, ALGOS[algo].load): the env it makes, the model, and its actions on ``steps``
-    steps of episode ``seed`` (with the raw observations, for comparison)."""
-    pytest.importorskip("rl_zoo3")
-    from huggingface_sb3 import EnvironmentName
-    from rl_zoo3 import ALGOS, create_test_env, get_saved_hyperparams
-    from rl_zoo3.utils import get_model_path
+def _needs_rl_zoo3():
+    """Skip without rl_zoo3, without importing it here (see :data:`ZOO_REPLAY`)."""
+    import importlib.util
 
-    name = EnvironmentName(env_id)
-    _, model_path, log_path = get_model_path(0, str(folder), algo, name, load_best)
-    hyperparams, stats_path = get_saved_hyperparams(
-        os.path.join(log_path, name), norm_reward=False, test_mode=True
-    )
-    hyperparams.pop("env_kwargs", None)
-    env = create_test_env(
-        name.gym_id,
-        n_envs=1,
-        stats_path=stats_path,
-        seed=seed,
-        should_render=False,
-        hyperparams=hyperparams,
-        env_kwargs={},
-    )
-    custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
-    model = ALGOS[algo].load(model_path, custom_objects=custom, device="cpu")
-    obs, actions, raw = env.reset(), [], []
-    for _ in range(steps):
-        a, _ = model.predict(obs, deterministic=True)
-        actions.append(a[0])
-        raw.append(env.get_original_obs()[0] if hasattr(env, "get_original_obs") else obs[0])
-        obs, _, done, _ = env.step(a)
-        if done[0]:
-            break
-    env.close()
-    return env, model_path, np.array(actions), np.array(raw)
+    if importlib.util.find_spec("rl_zoo3") is None:
+        pytest.skip("rl_zoo3 is not installed (pip install -e '.[zoo]')")
+
+
+#: rl_zoo3.enjoy's loading, call for call (get_model_path, get_saved_hyperparams, create_test_env,
+#: ALGOS[algo].load), run in a subprocess: importing rl_zoo3 replaces gymnasium's TimeLimit
+#: process-wide (rl_zoo3.gym_patches), which would change later tests in this process. Prints
+#: the env it made, the model, and its actions over up to 150 steps of the episode seeded 3.
+ZOO_REPLAY = """
+import json, os, sys
+import numpy as np
+from huggingface_sb3 import EnvironmentName
+from rl_zoo3 import ALGOS, create_test_env, get_saved_hyperparams
+from rl_zoo3.utils import get_model_path
+
+import wmr_gym  # noqa: F401  (enjoy's --gym-packages wmr_gym)
+
+folder, env_id, algo, load_best = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4] == "1"
+name = EnvironmentName(env_id)
+_, model_path, log_path = get_model_path(1, folder, algo, name, load_best)
+hyperparams, stats_path = get_saved_hyperparams(
+    os.path.join(log_path, name), norm_reward=False, test_mode=True
+)
+hyperparams.pop("env_kwargs", None)
+env = create_test_env(name.gym_id, n_envs=1, stats_path=stats_path, seed=3,
+                      should_render=False, hyperparams=hyperparams, env_kwargs={})
+custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
+model = ALGOS[algo].load(model_path, custom_objects=custom, device="cpu")
+obs, actions, raw = env.reset(), [], []
+for _ in range(150):
+    a, _ = model.predict(obs, deterministic=True)
+    actions.append(a[0].tolist())
+    raw.append((env.get_original_obs() if hasattr(env, "get_original_obs") else obs)[0].tolist())
+    obs, _, done, _ = env.step(a)
+    if done[0]:
+        break
+rms = getattr(env, "obs_rms", None)
+print(json.dumps({
+    "model_path": model_path, "vecnormalize": type(env).__name__ == "VecNormalize",
+    "training": getattr(env, "training", None), "norm_reward": getattr(env, "norm_reward", None),
+    "mean": None if rms is None else rms.mean.tolist(),
+    "var": None if rms is None else rms.var.tolist(),
+    "actions": actions, "raw": raw,
+}))
+"""
+
+
+def _rl_zoo3_replay(folder, env_id, algo="ppo", load_best=False):
+    _needs_rl_zoo3()
+    cmd = [sys.executable, "-c", ZOO_REPLAY, str(folder), env_id, algo, "1" if load_best else "0"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out, np.array(out["actions"]), np.array(out["raw"])
 
 
 def _our_actions(model_path, env_id, seed, n):
@@ -709,40 +731,37 @@ def _our_actions(model_path, env_id, seed, n):
 def test_an_agents_train_run_replays_through_rl_zoo3_with_its_normalisation(trained):
     """rl-zoo3 finds <run>/<env>/config.yml (normalize), args.yml and vecnormalize.pkl, so its
     enjoy runs the policy on normalised observations, acting step for step as our loader does."""
-    from stable_baselines3.common.vec_env import VecNormalize
-
     from agents.normalization import load_npz
 
     tmp, _ = trained
-    env, model_path, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1")
+    env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1")
+    model_path = env["model_path"]
     assert model_path.endswith("ppo/WMRPointToPose-v1_1/WMRPointToPose-v1.zip")
-    assert isinstance(env, VecNormalize) and not env.training and not env.norm_reward
+    assert env["vecnormalize"] and env["training"] is False and env["norm_reward"] is False
     ours = load_npz(tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1" / "vecnormalize.npz")
-    np.testing.assert_array_equal(env.obs_rms.mean, ours.obs_mean)
-    np.testing.assert_array_equal(env.obs_rms.var, ours.obs_var)
+    np.testing.assert_array_equal(env["mean"], ours.obs_mean)
+    np.testing.assert_array_equal(env["var"], ours.obs_var)
     assert not np.allclose(ours.normalize(raw[0]), raw[0])  # the statistics matter
     pol, our_actions = _our_actions(model_path, "WMRPointToPose-v1", 3, len(zoo_actions))
     assert pol.stats.source.endswith("vecnormalize.npz")  # ours never reads the pickle
     np.testing.assert_allclose(zoo_actions, our_actions, rtol=1e-5, atol=1e-6)
 
 
-def test_rl_zoo3_enjoy_command_replays_an_agents_train_run(trained, monkeypatch, capsys):
-    pytest.importorskip("rl_zoo3")
-    from rl_zoo3.enjoy import enjoy
-
+def test_rl_zoo3_enjoy_command_replays_an_agents_train_run(trained):
+    _needs_rl_zoo3()
     tmp, _ = trained
-    argv = ["enjoy", "--algo", "ppo", "--env", "WMRPointToPose-v1", "--gym-packages", "wmr_gym"]
-    argv += ["-f", str(tmp), "--exp-id", "1", "--no-render", "-n", "20", "--num-threads", "1"]
-    monkeypatch.setattr(sys, "argv", argv)
-    enjoy()
-    out = capsys.readouterr().out
-    assert "Loading running average" in out, out
+    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "WMRPointToPose-v1"]
+    cmd += ["--gym-packages", "wmr_gym", "-f", str(tmp), "--exp-id", "1", "--no-render"]
+    cmd += ["-n", "20", "--num-threads", "1"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Loading running average" in proc.stdout, proc.stdout
 
 
 @pytest.fixture(scope="module")
 def zoo_run(tmp_path_factory):
     """A real rl-zoo3 training run (256 timesteps, one evaluation) on our hyperparameter file."""
-    pytest.importorskip("rl_zoo3")
+    _needs_rl_zoo3()
     tmp = tmp_path_factory.mktemp("zoo")
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "WMRPointToPose-v1"]
     cmd += ["--gym-packages", "wmr_gym", "-conf", str(ROOT / "agents/hyperparams/ppo.yml")]
@@ -763,9 +782,9 @@ def test_rl_zoo3_best_model_is_evaluated_with_its_statistics(zoo_run, capsys):
     from agents.evaluate import main
 
     tmp, run = zoo_run
-    env, model_path, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1", load_best=True)
-    assert model_path.endswith("best_model.zip")
-    pol, our_actions = _our_actions(model_path, "WMRPointToPose-v1", 3, len(zoo_actions))
+    env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1", load_best=True)
+    assert env["model_path"].endswith("best_model.zip") and env["vecnormalize"]
+    pol, our_actions = _our_actions(env["model_path"], "WMRPointToPose-v1", 3, len(zoo_actions))
     assert pol.stats.source == str(run / "WMRPointToPose-v1" / "vecnormalize.pkl")
     assert not np.allclose(pol.stats.normalize(raw[0]), raw[0])  # the statistics matter
     np.testing.assert_allclose(zoo_actions, our_actions, rtol=1e-5, atol=1e-6)
