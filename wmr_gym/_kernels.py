@@ -381,17 +381,23 @@ def _cache_root() -> Any:
 
 def _generated_module() -> Any:
     """The kernel module (:func:`kernel_source`), written to a folder named by a hash of its
-    text and numba's version: numba caches the compiled code next to it, so later processes
-    load it instead of compiling (seconds), and any edit of the sources it copies makes a new
-    folder rather than reusing stale code."""
+    text, of :mod:`wmr_gym._numba_xp` and of numba's version: numba caches the compiled code
+    next to it, so later processes load it instead of compiling (seconds), and any edit of the
+    sources it copies or calls makes a new folder rather than reusing stale code."""
     import hashlib
     import importlib.util
+    import inspect
     import sys
     import tempfile
     from pathlib import Path
 
+    from . import _numba_xp
+
     body = kernel_source()
-    key = hashlib.sha256((numba.__version__ + body).encode()).hexdigest()[:16]
+    # the key covers what the compiled code depends on: the generated text, the compiled
+    # plain-float functions it calls (xp), and numba
+    deps = numba.__version__ + inspect.getsource(_numba_xp) + body
+    key = hashlib.sha256(deps.encode()).hexdigest()[:16]
     text = body.replace("(key {key})", f"(key {key})")
     name = f"wmr_gym_plant_kernel_{key}"
     if name in sys.modules:
