@@ -9,6 +9,8 @@ import math
 
 import numba
 
+from .scalar import ScalarMath
+
 _jit = numba.njit(cache=True)
 
 
@@ -52,21 +54,8 @@ def arctan2(a, b):
     return math.atan2(a, b)
 
 
-@_jit
-def where(cond, a, b):
-    return a if cond else b
-
-
-@_jit
-def clip(x, lo, hi):
-    return lo if x < lo else (hi if x > hi else x)
-
-
-@_jit
-def maximum(a, b):
-    return a if a >= b else b
-
-
-@_jit
-def minimum(a, b):
-    return a if a <= b else b
+# the branchy ones: ScalarMath's own code, compiled (one source for both)
+where = _jit(ScalarMath.where)
+clip = _jit(ScalarMath.clip)
+maximum = _jit(ScalarMath.maximum)
+minimum = _jit(ScalarMath.minimum)
