@@ -234,6 +234,12 @@ def _error_bars(rows: list[dict], key: str):
     return m, np.nan_to_num(np.stack([below, above]))
 
 
+def _heading_arrow(ax, pose, color: str) -> None:
+    """A 0.5 m arrow along the heading of ``pose`` (x m, y m, theta rad)."""
+    x, y, th = pose[0], pose[1], pose[2]
+    ax.arrow(x, y, 0.5 * math.cos(th), 0.5 * math.sin(th), width=0.03, color=color)
+
+
 def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
     import matplotlib
 
@@ -313,24 +319,10 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
         if per_ctrl:
             first = next(iter(per_ctrl.values()))[0]
             ax.plot(first[0], first[1], "ko", ms=6, label="start")
-            ax.arrow(
-                first[0],
-                first[1],
-                0.5 * np.cos(first[2]),
-                0.5 * np.sin(first[2]),
-                width=0.03,
-                color="k",
-            )
+            _heading_arrow(ax, first, "k")
         if goal is not None:
             ax.plot(goal[0], goal[1], "r*", ms=14, label="goal")
-            ax.arrow(
-                goal[0],
-                goal[1],
-                0.5 * np.cos(goal[2]),
-                0.5 * np.sin(goal[2]),
-                width=0.03,
-                color="r",
-            )
+            _heading_arrow(ax, goal, "r")
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")

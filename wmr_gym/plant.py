@@ -791,12 +791,12 @@ class BatchPlant:
         skid_any = np.zeros(self.n, dtype=bool)
         lift_any = np.zeros(self.n, dtype=bool)
         rec = self._force_rec
-        fx = (self.mass, self.inertia, rec, self._inverse, self._force_cols, self.wheel_angle_rad)
-        fx_all = (*fx, skid_any, lift_any)
+        fx = (self.mass, self.inertia, rec, self._inverse, self._force_cols, self.wheel_angle_rad,
+              skid_any, lift_any)  # fmt: skip
         for k in range(n_substeps):
             kernel(
                 p, wts, r1, r2, self.pose, self.velocity_world, self.w_rad_per_s, t1, t2, dt,
-                out, fx_all, k == 0,
+                out, fx, k == 0,
             )  # fmt: skip
             self._set_buf.set_float_buf(rec.reshape(-1))
             pb.set_space_bodies(space, _SET_FIELDS, self._set_buf)
