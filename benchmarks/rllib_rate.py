@@ -24,8 +24,14 @@ import sys
 import time
 from typing import Any
 
-from agents.common import check_output_file, check_wmr_env, fail, int_at_least, load_hyperparams
-from agents.train_rllib import build_config, init_ray, set_log_std, translate_hyperparams
+from wmr_gym.agents.common import (
+    check_output_file,
+    check_wmr_env,
+    fail,
+    int_at_least,
+    load_hyperparams,
+)
+from wmr_gym.agents.train_rllib import build_config, init_ray, set_log_std, translate_hyperparams
 
 
 def measure(

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import wmr_gym  # noqa: F401
-from agents.common import load_hyperparams, parse_literal
-from agents.policy import ModelLoadError, load_policy
+from wmr_gym.agents.common import load_hyperparams, parse_literal
+from wmr_gym.agents.policy import ModelLoadError, load_policy
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -235,7 +235,7 @@ def test_hyperparameters_in_rl_zoo_format():
 @pytest.mark.skipif(os.environ.get("WMR_SKIP_PRETRAINED") == "1", reason="asked to skip")
 @pytest.mark.parametrize("env_id", wmr_gym.ENV_IDS)
 def test_shipped_pretrained_policy_loads_and_acts(env_id):
-    path = ROOT / "agents" / "pretrained" / f"{env_id}.zip"
+    path = ROOT / "wmr_gym" / "pretrained" / f"{env_id}.zip"
     if not path.is_file():
         pytest.skip(f"no shipped policy {path.name}")
     pol = load_policy(path, env=env_id)
@@ -273,8 +273,8 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
     assert summary["behaviour_cloning"]["transitions"] == 600
     # --freeze-normalization: after 512 PPO steps the saved statistics are still those of the
     # demonstrations (the same 600 transitions, collected again here)
-    from agents.bc import collect
-    from agents.normalization import load_npz
+    from wmr_gym.agents.bc import collect
+    from wmr_gym.agents.normalization import load_npz
 
     obs, _, _ = collect("WMRPointToPose-v1", 600, {}, noise=0.1, progress=False)
     stats = load_npz(run / "WMRPointToPose-v1" / "vecnormalize.npz")
@@ -288,8 +288,8 @@ def test_cloned_policy_imitates_the_demonstrator():
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.bc import collect, pretrain
-    from agents.common import make_vec_env
+    from wmr_gym.agents.bc import collect, pretrain
+    from wmr_gym.agents.common import make_vec_env
 
     torch.set_num_threads(1)
     obs, act, stats = collect("WMRPointToPose-v1", 3000, {}, noise=0.1)
@@ -305,7 +305,7 @@ def test_cloned_policy_imitates_the_demonstrator():
 
 
 def _shipped(env_id):
-    path = ROOT / "agents" / "pretrained" / f"{env_id}.zip"
+    path = ROOT / "wmr_gym" / "pretrained" / f"{env_id}.zip"
     if not path.is_file():
         pytest.skip(f"no shipped policy {path.name}")
     return path
@@ -351,11 +351,11 @@ def test_statistics_found_in_rl_zoo3_and_sb3_layouts(tmp_path):
 def test_statistics_of_another_shape_are_refused(tmp_path):
     import shutil
 
-    from agents.normalization import load_npz, save_npz
+    from wmr_gym.agents.normalization import load_npz, save_npz
 
     model = tmp_path / "WMRPointToPose-v1.zip"
     shutil.copyfile(_shipped("WMRPointToPose-v1"), model)
-    wf = load_npz(ROOT / "agents" / "pretrained" / "WMRWallFollow-v1.vecnormalize.npz")
+    wf = load_npz(ROOT / "wmr_gym" / "pretrained" / "WMRWallFollow-v1.vecnormalize.npz")
     save_npz(wf, tmp_path / "WMRPointToPose-v1.vecnormalize.npz")
     with pytest.raises(ModelLoadError, match=r"shape \(11,\).*\(16,\)"):
         load_policy(model)
@@ -381,7 +381,7 @@ def test_space_check_refuses_other_shapes_and_actions_and_warns_on_bounds_only()
 
     from gymnasium import spaces
 
-    from agents.policy import SpaceMismatchError, check_spaces
+    from wmr_gym.agents.policy import SpaceMismatchError, check_spaces
 
     env = gym.make("WMRPointToPose-v1")
     obs, act = env.observation_space, env.action_space
@@ -409,7 +409,7 @@ GOAL_ID = "WMRPointToPoseGoal-v1"
 
 def _train_sac(tmp_path, env_id, *params):
     """A short SAC run of agents.train, in process (a few hundred steps, small networks)."""
-    from agents.train import main
+    from wmr_gym.agents.train import main
 
     return main(
         [
@@ -462,8 +462,8 @@ def test_sac_with_her_runs_on_the_goal_id_through_train(goal_run):
 
     from stable_baselines3 import HerReplayBuffer
 
-    from agents.normalization import FORMAT_DICT, load_npz
-    from agents.policy import SB3Policy
+    from wmr_gym.agents.normalization import FORMAT_DICT, load_npz
+    from wmr_gym.agents.policy import SB3Policy
 
     summary, stdout = goal_run
     assert summary["num_timesteps"] == 300 and not summary["interrupted"]
@@ -518,7 +518,7 @@ def test_sac_and_her_misconfigurations_are_named_before_training(
 ):
     import re
 
-    from agents.train import main
+    from wmr_gym.agents.train import main
 
     with pytest.raises(SystemExit) as exc:
         main(
@@ -533,7 +533,7 @@ def test_sac_and_her_misconfigurations_are_named_before_training(
 def test_dict_statistics_round_trip_and_normalise_as_vecnormalize(tmp_path):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.normalization import StatisticsError, load_npz, save_npz
+    from wmr_gym.agents.normalization import StatisticsError, load_npz, save_npz
 
     vn = VecNormalize(
         DummyVecEnv([lambda: gym.make(GOAL_ID)]), norm_obs_keys=["observation", "desired_goal"]
@@ -544,7 +544,7 @@ def test_dict_statistics_round_trip_and_normalise_as_vecnormalize(tmp_path):
     for _ in range(30):
         vn.step(rng.uniform(-1, 1, (1, 2)))
     raw = vn.get_original_obs()
-    from agents.normalization import NormStats
+    from wmr_gym.agents.normalization import NormStats
 
     path = save_npz(NormStats.from_vecnormalize(vn), tmp_path / "s.npz")
     stats = load_npz(path)
@@ -566,7 +566,7 @@ def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
     seeded episode under the same actions (the desired heading's cos/sin up to float32)."""
     from types import SimpleNamespace
 
-    from agents.policy import GoalPolicyOnFlatEnv, goal_counterpart
+    from wmr_gym.agents.policy import GoalPolicyOnFlatEnv, goal_counterpart
     from wmr_gym.tasks.point_to_pose_goal import PointToPoseGoalTask
 
     flat, goal = gym.make("WMRPointToPose-v1"), gym.make(GOAL_ID)
@@ -595,7 +595,7 @@ def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
 def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run, tmp_path):
     """``wmr-gym benchmark --controller sb3:GOAL_MODEL`` on the flat id: the same seeded
     episodes as the baseline, and the goal policy drives them (its episodes are its own)."""
-    from benchmarks.compare import main as compare
+    from wmr_gym.benchmarks.compare import main as compare
 
     model = goal_run[0]["model"]
     rows = compare(
@@ -637,7 +637,7 @@ def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run,
 
 
 def test_learning_curve_script_plots_a_runs_evaluations(goal_run, tmp_path):
-    from agents.plot_curves import main as plot_curves
+    from wmr_gym.agents.plot_curves import main as plot_curves
 
     run = Path(goal_run[0]["run_dir"])
     out, data = tmp_path / "c.png", tmp_path / "c.json"
@@ -731,7 +731,7 @@ def _our_actions(model_path, env_id, seed, n):
 def test_an_agents_train_run_replays_through_rl_zoo3_with_its_normalisation(trained):
     """rl-zoo3 finds <run>/<env>/config.yml (normalize), args.yml and vecnormalize.pkl, so its
     enjoy runs the policy on normalised observations, acting step for step as our loader does."""
-    from agents.normalization import load_npz
+    from wmr_gym.agents.normalization import load_npz
 
     tmp, _ = trained
     env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1")
@@ -764,7 +764,7 @@ def zoo_run(tmp_path_factory):
     _needs_rl_zoo3()
     tmp = tmp_path_factory.mktemp("zoo")
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "WMRPointToPose-v1"]
-    cmd += ["--gym-packages", "wmr_gym", "-conf", str(ROOT / "agents/hyperparams/ppo.yml")]
+    cmd += ["--gym-packages", "wmr_gym", "-conf", str(ROOT / "wmr_gym/agents/hyperparams/ppo.yml")]
     cmd += ["-params", "n_envs:2", "n_steps:128", "batch_size:64", "n_epochs:1", "-n", "256"]
     cmd += ["--eval-freq", "256", "--eval-episodes", "1", "--num-threads", "1", "--seed", "0"]
     cmd += ["-f", str(tmp), "--verbose", "0"]
@@ -779,7 +779,7 @@ def zoo_run(tmp_path_factory):
 def test_rl_zoo3_best_model_is_evaluated_with_its_statistics(zoo_run, capsys):
     """rl-zoo3's best_model.zip with <run>/<env>/vecnormalize.pkl: our loader finds the pickle
     and acts as rl-zoo3's own enjoy --load-best does, step for step; agents.evaluate too."""
-    from agents.evaluate import main
+    from wmr_gym.agents.evaluate import main
 
     tmp, run = zoo_run
     env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1", load_best=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks import step_rate, thesis
+from wmr_gym.benchmarks import step_rate, thesis
 
 ROOT = Path(__file__).resolve().parent.parent
 

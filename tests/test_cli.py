@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PRETRAINED = ROOT / "agents" / "pretrained"
+PRETRAINED = ROOT / "wmr_gym" / "pretrained"
 P2P = PRETRAINED / "WMRPointToPose-v1.zip"
 WF = PRETRAINED / "WMRWallFollow-v1.zip"
 
@@ -87,7 +87,7 @@ def test_train_refuses_bad_arguments_before_writing_anything(tmp_path, args, nam
     ],
 )
 def test_train_refuses_bad_arguments_in_process(tmp_path, capsys, args, named):
-    from agents.train import main
+    from wmr_gym.agents.train import main
 
     logs = tmp_path / "logs"
     code, msg, _ = call(main, ["--env", "WMRPointToPose-v1", "--log-folder", logs, *args], capsys)
@@ -96,7 +96,7 @@ def test_train_refuses_bad_arguments_in_process(tmp_path, capsys, args, named):
 
 
 def test_train_log_folder_that_cannot_be_made(tmp_path, capsys):
-    from agents.train import main
+    from wmr_gym.agents.train import main
 
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
@@ -109,14 +109,14 @@ def test_train_log_folder_that_cannot_be_made(tmp_path, capsys):
 def test_ppo_policy_names_are_sb3s():
     from stable_baselines3 import PPO
 
-    from agents.train import PPO_POLICIES
+    from wmr_gym.agents.train import PPO_POLICIES
 
     assert set(PPO.policy_aliases) == PPO_POLICIES
 
 
 @needs_pretrained
 def test_train_resume_with_a_model_for_another_env_names_both_spaces(tmp_path, capsys):
-    from agents.train import main
+    from wmr_gym.agents.train import main
 
     logs = tmp_path / "logs"
     code, msg, lines = call(
@@ -129,7 +129,7 @@ def test_train_resume_with_a_model_for_another_env_names_both_spaces(tmp_path, c
 
 @needs_pretrained
 def test_train_resume_without_statistics_names_the_files_looked_for(tmp_path, capsys):
-    from agents.train import main
+    from wmr_gym.agents.train import main
 
     model = tmp_path / "m" / "WMRPointToPose-v1.zip"
     model.parent.mkdir()
@@ -172,7 +172,7 @@ def test_a_run_that_fails_before_training_leaves_no_folder(tmp_path):
     ],
 )
 def test_evaluate_refuses_bad_arguments(capsys, args, named):
-    from agents.evaluate import main
+    from wmr_gym.agents.evaluate import main
 
     code, msg, _ = call(main, [P2P, "--env", "WMRPointToPose-v1", *args], capsys)
     assert code == 2 and all(n in msg for n in named), msg
@@ -199,7 +199,7 @@ def test_unwritable_output_refused_before_a_long_evaluation(tmp_path):
 
 @pytest.mark.parametrize("flag", ["--json", "--gif", "--png"])
 def test_every_output_path_is_checked(tmp_path, capsys, flag):
-    from agents.evaluate import main
+    from wmr_gym.agents.evaluate import main
 
     argv = [P2P, "--env", "WMRPointToPose-v1", "--episodes", "100000"]
     code, msg, _ = call(main, [*argv, flag, tmp_path / "no_such_dir" / "x"], capsys)
@@ -208,7 +208,7 @@ def test_every_output_path_is_checked(tmp_path, capsys, flag):
     assert code == 2 and flag in msg and "is a directory" in msg, msg
     existing = tmp_path / "kept.txt"
     existing.write_text("keep me")  # checking an existing file leaves it as it was
-    from agents.common import check_output_file
+    from wmr_gym.agents.common import check_output_file
 
     assert check_output_file(existing, flag) is None and existing.read_text() == "keep me"
     assert check_output_file(tmp_path / "new.txt", flag) is None
@@ -225,7 +225,7 @@ def test_evaluate_without_statistics_is_an_error_unless_no_normalize(tmp_path, c
     assert "no normalisation statistics" in msg and "--no-normalize" in msg
     for looked in ("WMRPointToPose-v1.vecnormalize.npz", "WMRPointToPose-v1/vecnormalize.pkl"):
         assert looked in msg, msg
-    from agents.evaluate import main
+    from wmr_gym.agents.evaluate import main
 
     out = tmp_path / "raw.json"
     argv = [model, "--env", "WMRPointToPose-v1", "--episodes", "1", "--json", out]
@@ -240,7 +240,7 @@ def test_evaluate_without_statistics_is_an_error_unless_no_normalize(tmp_path, c
 def test_evaluate_with_statistics_of_the_wrong_kind(tmp_path, capsys):
     import pickle
 
-    from agents.evaluate import main
+    from wmr_gym.agents.evaluate import main
 
     model = tmp_path / "WMRPointToPose-v1.zip"
     shutil.copyfile(P2P, model)
@@ -280,7 +280,7 @@ def test_evaluate_model_for_another_env_names_both_spaces():
     ],
 )
 def test_benchmark_refuses_what_would_be_an_empty_or_wrong_benchmark(tmp_path, capsys, args, named):
-    from benchmarks.compare import main
+    from wmr_gym.benchmarks.compare import main
 
     out = tmp_path / "out"
     code, msg, _ = call(main, ["--episodes", "1", "--out", out, "--no-progress", *args], capsys)
@@ -296,7 +296,7 @@ def test_benchmark_unknown_baseline_variant_from_the_command_line(tmp_path):
 
 
 def test_benchmark_default_envs_skip_a_point_to_pose_only_controller_with_a_note(tmp_path, capsys):
-    from benchmarks.compare import main
+    from wmr_gym.benchmarks.compare import main
 
     out = tmp_path / "out"
     rows = main(
@@ -317,7 +317,7 @@ def test_benchmark_default_envs_skip_a_point_to_pose_only_controller_with_a_note
 
 @needs_pretrained
 def test_benchmark_sb3_model_goes_through_the_checked_loader(tmp_path, capsys):
-    from benchmarks.compare import main
+    from wmr_gym.benchmarks.compare import main
 
     out = tmp_path / "out"
     base = ["--episodes", "1", "--out", out, "--no-progress"]
@@ -381,7 +381,7 @@ def test_a_missing_extra_is_named_not_a_traceback(monkeypatch, capsys):
     import sys
 
     monkeypatch.setattr(builtins, "__import__", no_yaml)
-    for mod in ("agents.train", "agents.common"):
+    for mod in ("wmr_gym.agents.train", "wmr_gym.agents.common"):
         monkeypatch.delitem(sys.modules, mod, raising=False)
     with pytest.raises(SystemExit) as exc:
         cli.main(["train", "--help"])
@@ -397,7 +397,7 @@ def test_env_kwargs_take_rl_zoo3_syntax_and_reach_the_env(monkeypatch, tmp_path)
 
     import gymnasium as gym
 
-    from agents.common import add_env_kwargs_argument, env_kwargs_of
+    from wmr_gym.agents.common import add_env_kwargs_argument, env_kwargs_of
 
     ap = argparse.ArgumentParser()
     add_env_kwargs_argument(ap)
@@ -414,7 +414,7 @@ def test_env_kwargs_take_rl_zoo3_syntax_and_reach_the_env(monkeypatch, tmp_path)
         return real_make(env_id, **kwargs)
 
     monkeypatch.setattr(gym, "make", spy)
-    from benchmarks.compare import main
+    from wmr_gym.benchmarks.compare import main
 
     main(
         ["--env", "WMRPointToPose-v1", "--controller", "baseline", "--episodes", "1"]
@@ -429,7 +429,7 @@ def test_env_kwargs_take_rl_zoo3_syntax_and_reach_the_env(monkeypatch, tmp_path)
 def test_evaluate_runs_the_episodes_with_the_env_kwargs(tmp_path, capsys):
     import json
 
-    from agents.evaluate import main
+    from wmr_gym.agents.evaluate import main
 
     out = tmp_path / "e.json"
     argv = [P2P, "--env", "WMRPointToPose-v1", "--episodes", "2", "--json", out]

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks import compare
+from wmr_gym.benchmarks import compare
 from wmr_gym.evaluation import EpisodeRecord, run_episode, summarize, wilson_interval
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "compare"

@@ -385,7 +385,7 @@ def test_sac_hyperparameters_build_sac_with_her_as_rl_zoo3_would():
     from stable_baselines3 import SAC, HerReplayBuffer
     from stable_baselines3.common.env_util import make_vec_env
 
-    path = Path(__file__).resolve().parent.parent / "agents" / "hyperparams" / "sac.yml"
+    path = Path(__file__).resolve().parent.parent / "wmr_gym" / "agents" / "hyperparams" / "sac.yml"
     hp = dict(yaml.safe_load(path.read_text())[GOAL_ID])
     n_envs, env_kwargs = hp.pop("n_envs"), hp.pop("env_kwargs")
     assert hp.pop("n_timesteps") > 0

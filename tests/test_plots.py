@@ -11,7 +11,7 @@ import pytest
 import wmr_gym  # noqa: F401
 
 plt = pytest.importorskip("matplotlib.pyplot")
-from agents import evaluate  # noqa: E402
+from wmr_gym.agents import evaluate  # noqa: E402
 
 
 def _records(env_id, seeds, moved=False):

@@ -11,8 +11,8 @@ import os
 import numpy as np
 import pytest
 
-from agents import train_rllib
-from agents.common import load_hyperparams
+from wmr_gym.agents import train_rllib
+from wmr_gym.agents.common import load_hyperparams
 
 SMALL = ["--train-batch-size", "256", "--minibatch-size", "128", "--num-epochs", "1"]
 

@@ -1,9 +1,11 @@
 """``wmr-gym`` console script: ``wmr-gym benchmark|thesis|step-rate|train|evaluate [args]``.
 
-Each subcommand runs the matching script (``benchmarks.compare``, ``benchmarks.thesis``,
-``benchmarks.step_rate``, ``agents.train``, ``agents.evaluate``) with the remaining arguments,
-and exits with its exit code: 0 on success, 2 for a bad command line (a missing or unknown
-subcommand included), 130 when interrupted by Ctrl-C.
+Each subcommand runs the matching module of the package (``wmr_gym.benchmarks.compare``,
+``wmr_gym.benchmarks.thesis``, ``wmr_gym.benchmarks.step_rate``, ``wmr_gym.agents.train``,
+``wmr_gym.agents.evaluate``) with the remaining arguments, and exits with its exit code: 0 on
+success, 2 for a bad command line (a missing or unknown subcommand included) or for a missing
+optional dependency (the message names the extra that brings it), 130 when interrupted by
+Ctrl-C.
 """
 
 from __future__ import annotations
@@ -12,25 +14,42 @@ import importlib
 import sys
 
 COMMANDS = {
-    "benchmark": "benchmarks.compare",
-    "thesis": "benchmarks.thesis",
-    "step-rate": "benchmarks.step_rate",
-    "train": "agents.train",
-    "evaluate": "agents.evaluate",
+    "benchmark": "wmr_gym.benchmarks.compare",
+    "thesis": "wmr_gym.benchmarks.thesis",
+    "step-rate": "wmr_gym.benchmarks.step_rate",
+    "train": "wmr_gym.agents.train",
+    "evaluate": "wmr_gym.agents.evaluate",
 }
 
 
-#: which extra brings a module a subcommand imports
+#: which extra of pyproject.toml brings each optional top-level module a subcommand may import
 EXTRAS = {
     "yaml": "train",
     "stable_baselines3": "train",
     "torch": "train",
     "tqdm": "train",
+    "rich": "train",
+    "tensorboard": "train",
     "matplotlib": "plot",
     "imageio": "plot",
     "pygame": "render",
     "toppra": "toppra",
+    "numba": "fast",
+    "rl_zoo3": "zoo",
+    "ray": "ray",
 }
+
+
+def missing_extra(command: str, e: ModuleNotFoundError) -> str | None:
+    """The message for ``command`` failing on a missing optional module, or ``None`` when the
+    module is no optional dependency (a bug to show with its traceback)."""
+    top = (e.name or "").split(".")[0]
+    extra = EXTRAS.get(top)
+    if extra is None:
+        return None
+    return (
+        f'wmr-gym {command} needs {top!r}, which is not installed: pip install "wmr-gym[{extra}]"'
+    )
 
 
 def usage() -> str:
@@ -56,18 +75,15 @@ def main(argv: list[str] | None = None) -> None:
             file=sys.stderr,
         )
         raise SystemExit(2)
-    try:
+    try:  # a subcommand imports some optional modules only when it gets to them
         module = importlib.import_module(COMMANDS[args[0]])
-    except ModuleNotFoundError as e:
-        extra = EXTRAS.get(e.name or "", "all")
-        print(
-            f"wmr-gym {args[0]} needs {e.name!r}, which is not installed: "
-            f'pip install "wmr-gym[{extra}]"',
-            file=sys.stderr,
-        )
-        raise SystemExit(2) from None
-    try:
         module.main(args[1:])
+    except ModuleNotFoundError as e:
+        message = missing_extra(args[0], e)
+        if message is None:
+            raise
+        print(message, file=sys.stderr)
+        raise SystemExit(2) from None
     except KeyboardInterrupt:
         print(f"wmr-gym {args[0]}: interrupted", file=sys.stderr)
         raise SystemExit(130) from None

@@ -12,8 +12,9 @@ from typing import Any, NoReturn
 
 import yaml
 
+from wmr_gym.pretrained import PRETRAINED_DIR  # noqa: F401  (one source: wmr_gym/pretrained)
+
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
-PRETRAINED_DIR = Path(__file__).parent / "pretrained"
 
 
 class _Loader(yaml.SafeLoader):

@@ -329,7 +329,7 @@ def next_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
-        prog="python -m agents.train",
+        prog="python -m wmr_gym.agents.train",
         description=__doc__,
         formatter_class=argparse.RawTextHelpFormatter,
     )
@@ -554,7 +554,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         hp = load_hyperparams(args.algo, args.env, args.conf_file)
     except (FileNotFoundError, KeyError, yaml.YAMLError) as e:
         ap.error(f"-conf {args.conf_file or 'default'}: {e.args[0] if e.args else e}")
-    conf = args.conf_file or f"agents/hyperparams/{args.algo}.yml"
+    conf = args.conf_file or f"wmr_gym/agents/hyperparams/{args.algo}.yml"
     origin = {k: f"{conf} ({args.env})" for k in hp}
     if args.n_timesteps is not None:
         hp["n_timesteps"], origin["n_timesteps"] = args.n_timesteps, "--n-timesteps"
@@ -699,7 +699,7 @@ def _train(
             for a in [
                 "python",
                 "-m",
-                "agents.train",
+                "wmr_gym.agents.train",
                 *(argv if argv is not None else sys.argv[1:]),
             ]
         )

@@ -164,7 +164,7 @@ def plot_trajectories(records, path: Path, title: str, env_kwargs: dict | None =
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(
-        prog="python -m agents.evaluate",
+        prog="python -m wmr_gym.agents.evaluate",
         description=__doc__,
         formatter_class=argparse.RawTextHelpFormatter,
     )

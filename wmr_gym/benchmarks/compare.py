@@ -63,8 +63,8 @@ from wmr_gym.evaluation import (
     summarize,
     task_bound_for,
 )
+from wmr_gym.pretrained import PRETRAINED_DIR as PRETRAINED
 
-PRETRAINED = Path(__file__).resolve().parent.parent / "agents" / "pretrained"
 DEFAULT_CONTROLLERS = ("baseline", "baseline:uniform", "baseline:time_optimal", "kanayama", "ppo")
 
 
@@ -114,7 +114,7 @@ def build_controller(spec: str, env) -> Any | None:
     if spec == "kanayama":
         return KanayamaPointToPose.from_env(env, scaling="thesis") if p2p else None
     if spec == "ppo" or spec.startswith("sb3:"):
-        from agents.policy import ModelLoadError, load_policy
+        from wmr_gym.agents.policy import ModelLoadError, load_policy
 
         path = PRETRAINED / f"{env_id}.zip" if spec == "ppo" else Path(spec[4:])
         try:  # with the env: a goal-conditioned model runs on the flat env of its task
@@ -352,7 +352,13 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
     :func:`agents.policy.load_policy`, as the benchmark loads it) are errors. With the default
     envs a point-to-pose-only controller is skipped on wall following, with a note.
     """
-    from agents.common import check_env_kwargs, check_output_dir, check_wmr_env, env_kwargs_of, fail
+    from wmr_gym.agents.common import (
+        check_env_kwargs,
+        check_output_dir,
+        check_wmr_env,
+        env_kwargs_of,
+        fail,
+    )
 
     if args.seed < 0:
         ap.error(f"argument --seed: must be >= 0, got {args.seed}")
@@ -397,7 +403,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
                     file=sys.stderr,
                 )
         if spec == "ppo" or spec.startswith("sb3:"):
-            from agents.policy import ModelLoadError, load_policy
+            from wmr_gym.agents.policy import ModelLoadError, load_policy
 
             for e in envs:
                 path = PRETRAINED / f"{e.split(':')[-1]}.zip" if spec == "ppo" else Path(spec[4:])
@@ -429,7 +435,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--no-progress", action="store_true")
-    from agents.common import add_env_kwargs_argument, env_kwargs_of
+    from wmr_gym.agents.common import add_env_kwargs_argument, env_kwargs_of
 
     add_env_kwargs_argument(ap)  # the same options for every env and controller
     args = ap.parse_args(argv)

@@ -450,7 +450,12 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     (run / "config.json").write_text(json.dumps(settings, indent=2) + "\n")
     (run / "command.txt").write_text(
         shlex.join(
-            [sys.executable, "-m", "agents.train_rllib", *(sys.argv[1:] if argv is None else argv)]
+            [
+                sys.executable,
+                "-m",
+                "wmr_gym.agents.train_rllib",
+                *(sys.argv[1:] if argv is None else argv),
+            ]
         )
         + "\n"
     )

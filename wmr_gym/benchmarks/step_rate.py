@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> dict:
         )
     if any(n < 1 for n in args.vector_n):
         ap.error(f"--vector-n must be positive, got {args.vector_n}")
-    from agents.common import check_output_file
+    from wmr_gym.agents.common import check_output_file
 
     if args.json and (problem := check_output_file(args.json, "--json")):
         ap.error(problem)  # before the rounds, not after them

@@ -115,7 +115,7 @@ def plot(curves: list[dict[str, Any]], out: Path, title: str) -> None:
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     ap = argparse.ArgumentParser(
-        prog="python -m agents.plot_curves",
+        prog="python -m wmr_gym.agents.plot_curves",
         description=__doc__,
         formatter_class=argparse.RawTextHelpFormatter,
     )

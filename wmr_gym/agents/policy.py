@@ -193,7 +193,12 @@ def load_model(algo: str, path: str | Path, device: str = "cpu") -> Any:
     """An SB3 model of ``algo`` (one of :data:`ALGOS`) from ``path``, to act (not to train: an
     off-policy model gets a one-transition plain replay buffer, since SB3 builds one on load and
     a ``HerReplayBuffer`` would need the env)."""
-    from stable_baselines3 import PPO, SAC
+    try:
+        from stable_baselines3 import PPO, SAC
+    except ImportError as e:
+        raise ImportError(
+            f'loading a model needs stable-baselines3 and torch ({e}): pip install "wmr-gym[train]"'
+        ) from e
 
     if algo == "sac":
         custom: dict[str, Any] = {
@@ -249,7 +254,7 @@ def load_policy(
     **Trusted files only.** Loading an SB3 ``.zip`` unpickles the objects saved in it, and a
     ``.pkl`` is a pickle: both run code named in the file. Load such files only from a source
     you trust. Our own statistics (``*.vecnormalize.npz``, written by ``agents.train`` and
-    shipped in ``agents/pretrained``) are plain arrays, read without unpickling; a ``.pkl`` is
+    shipped in ``wmr_gym/pretrained``) are plain arrays, read without unpickling; a ``.pkl`` is
     read only when no ``.npz`` is found for the model (rl-zoo3's runs).
 
     Raises :class:`ModelLoadError` (:class:`SpaceMismatchError` for a model that does not fit

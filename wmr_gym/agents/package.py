@@ -32,9 +32,9 @@ def render_readme(directory: Path) -> str:
         "Written by `python -m agents.package RUN_DIR` from a run of `agents.train`; each row is",
         "that script's record of the run (`<env>.json`), evaluated by `agents.evaluate` on seeded",
         "episodes disjoint from the training seeds. Load one with",
-        "`agents.policy.load_policy('agents/pretrained/<env>.zip')` (the VecNormalize statistics",
-        "beside it, `<env>.vecnormalize.npz`, plain arrays read without unpickling, are loaded",
-        "too), or compare it with `python -m benchmarks.compare`.",
+        "`wmr_gym.pretrained.load_pretrained('<env>')` (needs the `[train]` extra; the VecNormalize",
+        "statistics beside it, `<env>.vecnormalize.npz`, plain arrays read without unpickling, are",
+        "loaded too), or compare it with `wmr-gym benchmark`.",
         "",
         "| env | success rate (95% CI) | episodes (seeds) | model at timestep | run: timesteps, "
         "wall time, timesteps/s | seed | machine |",

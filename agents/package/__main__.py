@@ -1,0 +1,10 @@
+"""``python -m agents.package`` in a checkout of the repo: runs :mod:`wmr_gym.agents.package`, where
+the code lives (an installed wheel runs it as ``python -m wmr_gym.agents.package``)."""
+
+import sys
+
+from wmr_gym.agents.package import main
+
+if __name__ == "__main__":
+    sys.argv[0] = "python -m agents.package"  # for the usage line of a module without its own prog
+    main()

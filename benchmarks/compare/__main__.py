@@ -1,0 +1,12 @@
+"""``python -m benchmarks.compare`` in a checkout of the repo: runs :mod:`wmr_gym.benchmarks.compare`,
+where the code lives (an installed wheel runs it as ``python -m wmr_gym.benchmarks.compare``)."""
+
+import sys
+
+from wmr_gym.benchmarks.compare import main
+
+if __name__ == "__main__":
+    sys.argv[0] = (
+        "python -m benchmarks.compare"  # for the usage line of a module without its own prog
+    )
+    main()
