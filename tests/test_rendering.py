@@ -90,9 +90,13 @@ def _scene(env_id="WMRWallFollow-v1", **changes):
     return replace(scene, **changes)
 
 
-def _draw(scene):
-    r = rendering.Renderer("rgb_array", 20)
+def _draw(scene, backend="auto"):
+    r = rendering.Renderer("rgb_array", 20, backend)
     return r.draw(scene), r
+
+
+#: the HUD tests run on both drawing backends (pygame, and NumPy for an install without it)
+on_both_backends = pytest.mark.parametrize("backend", ["pygame", "numpy"])
 
 
 def _runs(frame, colour, top=90):
@@ -116,10 +120,11 @@ def _bars(frame, colour):
     return bars
 
 
-def test_torque_bars_grow_with_the_torque_and_point_its_way():
-    frame, _ = _draw(_scene(torque_nm=(0.0, 0.0), torque_limit_nm=LIMIT))
+@on_both_backends
+def test_torque_bars_grow_with_the_torque_and_point_its_way(backend):
+    frame, _ = _draw(_scene(torque_nm=(0.0, 0.0), torque_limit_nm=LIMIT), backend)
     assert _bars(frame, rendering.TORQUE) == [] and _bars(frame, rendering.TORQUE_AT_LIMIT) == []
-    frame, _ = _draw(_scene(torque_nm=(15.0, -7.5), torque_limit_nm=LIMIT))
+    frame, _ = _draw(_scene(torque_nm=(15.0, -7.5), torque_limit_nm=LIMIT), backend)
     (y_l, l0, l1), (y_r, r0, r1) = _bars(frame, rendering.TORQUE)
     assert y_l < y_r  # left wheel above right
     assert (
@@ -128,7 +133,7 @@ def test_torque_bars_grow_with_the_torque_and_point_its_way():
     assert (l1 - l0 + 1) == pytest.approx(2 * (r1 - r0 + 1), abs=1)  # 15 vs 7.5 N m
     assert _bars(frame, rendering.TORQUE_AT_LIMIT) == []
     half = l1 - l0 + 1
-    frame, _ = _draw(_scene(torque_nm=(-LIMIT, 45.0), torque_limit_nm=LIMIT))
+    frame, _ = _draw(_scene(torque_nm=(-LIMIT, 45.0), torque_limit_nm=LIMIT), backend)
     (_, a0, a1), (_, b0, b1) = _bars(frame, rendering.TORQUE_AT_LIMIT)
     assert _bars(frame, rendering.TORQUE) == []  # at (or past) the limit: the red colour
     assert a1 - a0 + 1 == b1 - b0 + 1 == pytest.approx(2 * half, abs=1)  # full; 45 is clipped
@@ -149,22 +154,24 @@ def test_env_frames_show_the_motor_torques_the_info_reports():
     env.close()
 
 
-def test_time_label_shows_where_it_says_and_nowhere_else():
-    a, _ = _draw(_scene(time_s=1.0))
-    b, _ = _draw(_scene(time_s=12.35))
-    none, _ = _draw(_scene(time_s=None))
+@on_both_backends
+def test_time_label_shows_where_it_says_and_nowhere_else(backend):
+    a, _ = _draw(_scene(time_s=1.0), backend)
+    b, _ = _draw(_scene(time_s=12.35), backend)
+    none, _ = _draw(_scene(time_s=None), backend)
     ys, xs = np.nonzero(np.any(a != b, axis=-1))
     assert ys.size > 20  # the digits differ
     assert ys.max() < 40 and xs.max() < rendering.SIZE // 3  # top left, nothing else moved
     assert np.any(a != none)
 
 
-def test_scale_bar_is_as_long_as_the_metres_it_names():
+@on_both_backends
+def test_scale_bar_is_as_long_as_the_metres_it_names(backend):
     # one 2 m wall, far from the robot: its drawn length is the frame's own metre
     world = SimpleNamespace(walls=[((0.0, 0.0), (2.0, 0.0))], wall_thickness_m=0.05)
     scene = _scene(world=world, trail_true=[], trail_est=[], sonars=(), pose=(1.0, 3.0, 0.0))
     scene = replace(scene, overlay=replace(scene.overlay, frame=(0.0, 0.0, 6.0, 4.0)))
-    frame, r = _draw(scene)
+    frame, r = _draw(scene, backend)
     wall = np.all(frame[80:-50] == rendering.WALL, axis=-1)  # not the HUD's lettering
     wall_px = np.ptp(np.nonzero(wall)[1]) + 1
     px_per_m = wall_px / 2.0
@@ -235,3 +242,75 @@ def test_human_window_is_a_real_window_on_an_x_display(tmp_path):
     assert window.shape == frame.shape
     np.testing.assert_array_equal(window, frame)
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 10
+
+
+# --- the NumPy backend: rgb_array frames without pygame (issue 14, item 1) ---------------------
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPose-v1"])
+def test_numpy_frames_show_what_pygame_frames_show(env_id):
+    """The same scene by both backends: the same picture but for the lettering and line ends."""
+    env = gym.make(env_id)
+    env.reset(seed=3)
+    for _ in range(40):
+        env.step(np.array([0.6, 1.0], dtype=np.float32))
+    scene = env.unwrapped.sim.scene(0)
+    env.close()
+    a, _ = _draw(scene, "pygame")
+    b, r = _draw(scene, "numpy")
+    assert r.backend == "numpy" and b.shape == a.shape and b.dtype == a.dtype == np.uint8
+    assert np.mean(np.all(a == b, axis=-1)) > 0.97
+    task = rendering.WALL if env_id == "WMRWallFollow-v1" else rendering.GOAL
+    for colour in (rendering.BODY, rendering.TRUE_TRAIL, rendering.EST_TRAIL, task):
+        ka, kb = (np.all(f == colour, axis=-1) for f in (a, b))
+        assert ka.sum() > 50, colour  # the scene shows it
+        for one, other in ((ka, kb), (kb, ka)):  # each one's pixels lie by the other's
+            assert np.mean(_dilate(other, 2)[one]) > 0.97, colour
+
+
+def _dilate(mask, k):
+    """``mask`` grown by ``k`` pixels each way (a square neighbourhood)."""
+    out = np.zeros_like(mask)
+    h, w = mask.shape
+    for dy in range(-k, k + 1):
+        for dx in range(-k, k + 1):
+            out[max(0, dy) : h + min(0, dy), max(0, dx) : w + min(0, dx)] |= mask[
+                max(0, -dy) : h + min(0, -dy), max(0, -dx) : w + min(0, -dx)
+            ]
+    return out
+
+
+def test_backend_choice_is_checked_and_human_mode_names_the_render_extra(monkeypatch):
+    with pytest.raises(ValueError, match="backend='svg'"):
+        rendering.Renderer("rgb_array", 20, "svg")
+    with pytest.raises(ValueError, match="rgb_array frames only"):
+        rendering.Renderer("human", 20, "numpy")
+    monkeypatch.setitem(sys.modules, "pygame", None)  # as if pygame were not installed
+    assert rendering.Renderer("rgb_array", 20).backend == "numpy"
+    with pytest.raises(gym.error.DependencyNotInstalled, match=r"wmr-gym\[render\]"):
+        rendering.Renderer("human", 20)
+    with pytest.raises(gym.error.DependencyNotInstalled, match=r"wmr-gym\[render\]"):
+        rendering.Renderer("rgb_array", 20, "pygame")
+
+
+def test_without_pygame_the_envs_pass_check_env_with_its_render_check():
+    """In a fresh interpreter that cannot import pygame: the envs declare rgb_array only, and
+    gymnasium's check_env (render check on: every declared mode is made and rendered) passes."""
+    code = (
+        "import sys, warnings; sys.modules['pygame'] = None\n"
+        "warnings.simplefilter('error')\n"
+        "import gymnasium as gym, numpy as np, wmr_gym\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "for env_id in ('WMRWallFollow-v1', 'WMRPointToPose-v1'):\n"
+        "    env = gym.make(env_id, render_mode='rgb_array')\n"
+        "    assert env.metadata['render_modes'] == ['rgb_array'], env.metadata\n"
+        "    check_env(gym.make(env_id).unwrapped)\n"
+        "    with warnings.catch_warnings():  # its advice to check the unwrapped env\n"
+        "        warnings.filterwarnings('ignore', message='.*different from the unwrapped')\n"
+        "        check_env(gym.make(env_id))\n"
+        "    env.reset(seed=0)\n"
+        "    frame = env.render()\n"
+        "    assert frame.shape == (640, 640, 3) and frame.dtype == np.uint8\n"
+        "    assert env.unwrapped._renderer.backend == 'numpy'\n"
+        "print('ok')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr

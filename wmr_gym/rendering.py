@@ -7,6 +7,11 @@ in metres), the episode's time (top left, seconds) and each driven wheel's motor
 against its limit (top right: left wheel ``L`` above right wheel ``R``, zero at the middle, full
 length at the limit, positive to the right; red when the wheel is at the limit).
 
+Without pygame (a plain ``pip install wmr-gym``), ``rgb_array`` frames are drawn by
+:mod:`wmr_gym._raster`, a NumPy stand-in for the pygame calls used here (same shapes in the same
+places; a bitmap font for the labels), and the envs declare ``rgb_array`` as their only render
+mode (:data:`RENDER_MODES`): ``human`` needs a window, which needs pygame (``[render]`` extra).
+
 pygame has one display per process. Human-mode renderers share it: each draws into its own
 surface and shows it in the one window; the display is shut down when the last human-mode
 renderer is closed, never while another still uses it. ``rgb_array`` rendering draws on an
@@ -16,6 +21,7 @@ off-screen surface and never touches the display or the process's environment (n
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import weakref
 from dataclasses import dataclass
@@ -23,6 +29,11 @@ from typing import Any
 
 import numpy as np
 from gymnasium.error import DependencyNotInstalled
+
+#: the render modes of the single envs: ``human`` only where pygame is installed
+RENDER_MODES = (["human"] if importlib.util.find_spec("pygame") else []) + ["rgb_array"]
+#: the drawing backends of :class:`Renderer`
+BACKENDS = ("auto", "pygame", "numpy")
 
 SIZE = 640
 BG = (245, 245, 240)
@@ -64,13 +75,30 @@ _HUMAN_RENDERERS: weakref.WeakSet = weakref.WeakSet()  # open human renderers sh
 
 
 class Renderer:
-    def __init__(self, mode: str, fps: int) -> None:
-        try:
-            import pygame
-        except ImportError as e:  # pragma: no cover - depends on the install
-            raise DependencyNotInstalled(
-                'pygame is not installed, run `pip install "wmr-gym[render]"`'
-            ) from e
+    """Draws :class:`Scene` frames, ``mode`` ``"human"`` (a window) or ``"rgb_array"``.
+
+    ``backend``: ``"pygame"``, ``"numpy"`` (:mod:`wmr_gym._raster`, ``rgb_array`` only), or
+    ``"auto"``: pygame when it is installed, else NumPy for ``rgb_array``."""
+
+    def __init__(self, mode: str, fps: int, backend: str = "auto") -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend={backend!r}: one of {BACKENDS}")
+        if backend == "numpy" and mode == "human":
+            raise ValueError("backend='numpy' draws rgb_array frames only, not mode='human'")
+        pygame: Any = None
+        if backend != "numpy":
+            try:
+                import pygame
+            except ImportError as e:
+                if backend == "pygame" or mode == "human":
+                    raise DependencyNotInstalled(
+                        f"render_mode={mode!r} needs pygame, which is not installed: "
+                        'pip install "wmr-gym[render]"'
+                    ) from e
+        if pygame is None:
+            from . import _raster as pygame
+        #: the drawing backend in use, "pygame" or "numpy"
+        self.backend = "numpy" if pygame.__name__ == "wmr_gym._raster" else "pygame"
         self.pg = pygame
         self.mode = mode
         self.fps = fps

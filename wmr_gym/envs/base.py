@@ -59,6 +59,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..rendering import RENDER_MODES
 from ..tasks.base import GoalTask, Task
 from .core import (
     COMMON_OPTIONS,
@@ -138,7 +139,7 @@ class WMREnv(RendererOwner, gym.Env):
     arguments are the options above and the task's own."""
 
     metadata: dict[str, Any] = {
-        "render_modes": ["human", "rgb_array"],
+        "render_modes": RENDER_MODES,  # human only with pygame
         "render_fps": int(round(1.0 / DEFAULT_CONTROL_DT)),
         "physics_dt": DEFAULT_PHYSICS_DT,
         "control_dt": DEFAULT_CONTROL_DT,
