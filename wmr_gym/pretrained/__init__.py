@@ -52,7 +52,8 @@ def load_pretrained(env_id: str, device: str = "cpu", **kwargs: Any) -> Any:
     if missing:
         raise ImportError(
             f"loading the pretrained policy {path.name} needs {', '.join(missing)}, which "
-            'is not installed: pip install "wmr-gym[train]"'
+            f"{'is' if len(missing) == 1 else 'are'} not installed: "
+            'pip install "wmr-gym[train]"'
         )
     from wmr_gym.agents.policy import load_policy
 
