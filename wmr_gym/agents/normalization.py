@@ -14,7 +14,7 @@ archive is found for the model, and only from a trusted source (:func:`load_pick
 Lookup (:func:`candidates`), for a model ``DIR/NAME.zip`` and env id ``ENV``:
 
 ======================================================  =========================================
-``DIR/NAME.vecnormalize.npz``                           ``agents/pretrained``, our ``best_model``
+``DIR/NAME.vecnormalize.npz``                           ``wmr_gym/pretrained``, our ``best_model``
 ``DIR/NAME/vecnormalize.npz``                           our final model ``<run>/<env>.zip``
 ``DIR/PREFIX_vecnormalize_N_steps.npz``                 our checkpoints ``PREFIX_N_steps.zip``
 ``DIR/ENV/vecnormalize.npz``                            (ours, any model of a run)

@@ -2,12 +2,12 @@
 
     python -m agents.package RUN_DIR [--which final|best] [--episodes 100] [--seed 1000]
 
-Copies the run's model to ``agents/pretrained/<env>.zip`` and its VecNormalize statistics to
+Copies the run's model to ``wmr_gym/pretrained/<env>.zip`` and its VecNormalize statistics to
 ``<env>.vecnormalize.npz`` (plain arrays, no pickle: :mod:`agents.normalization`), evaluates it
 with :mod:`agents.evaluate` over ``--episodes`` seeded episodes (seeds ``seed ..``, disjoint
 from the training and evaluation-callback seeds), writes ``<env>.json`` (the exact training
 command, seed, timesteps, wall time, throughput, and the evaluation summary) and regenerates
-``agents/pretrained/README.md`` from every such file.
+``wmr_gym/pretrained/README.md`` from every such file.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ Flags shared with rl-zoo3's ``train.py`` mean the same (``-n``, ``-params``, ``-
 over the file's ``env_kwargs`` key by key; an unknown option is an error naming it).
 
 SAC on the goal-conditioned id uses SB3's ``HerReplayBuffer`` (``replay_buffer_class`` and
-``replay_buffer_kwargs`` in ``agents/hyperparams/sac.yml``, rl-zoo3's format) with the
+``replay_buffer_kwargs`` in ``wmr_gym/agents/hyperparams/sac.yml``, rl-zoo3's format) with the
 ``MultiInputPolicy``; the run checks that HER can work before it starts (a goal-conditioned
 env, ``copy_info_dict`` when ``compute_reward`` reads ``info``, ``learning_starts`` past the
 first episode), and over the native vector env it passes the info entries that
@@ -20,7 +20,7 @@ relabels raw goals, normalising when it samples. A resumed SAC run (``--trained-
 with an empty replay buffer (SB3 saves none with the model): it refills it for
 ``learning_starts`` timesteps of random actions (SB3's warm-up) before updating again.
 
-Hyperparameters come from ``agents/hyperparams/<algo>.yml`` keyed by env id (rl-zoo3's format);
+Hyperparameters come from ``wmr_gym/agents/hyperparams/<algo>.yml`` keyed by env id (rl-zoo3's format);
 the command line overrides ``n_timesteps``, ``n_envs`` and, with ``-params KEY:VALUE``, any
 other. Every argument and hyperparameter is checked before anything is written (a bad one is a
 one-line error naming it, exit code 2), and so are the log folder's writability and, with
@@ -338,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--algo",
         default="ppo",
         choices=list(ALGO_CHECKS),
-        help="ppo, or sac (with HerReplayBuffer on the goal-conditioned ids: agents/hyperparams/"
+        help="ppo, or sac (with HerReplayBuffer on the goal-conditioned ids: wmr_gym/agents/hyperparams/"
         "sac.yml)",
     )
     ap.add_argument(

@@ -20,7 +20,7 @@ instance (``--num-cpus`` sizes that one); ``--address auto`` insists on an exist
 any node with a free CPU; every node needs ``wmr-gym[ray]`` installed in the same Python
 environment.
 
-Hyperparameters come from ``agents/hyperparams/ppo.yml`` (the SB3 entry of the env, one source
+Hyperparameters come from ``wmr_gym/agents/hyperparams/ppo.yml`` (the SB3 entry of the env, one source
 of truth) translated to RLlib's names: ``n_steps * n_envs`` samples per iteration
 (``train_batch_size_per_learner``), ``batch_size`` (minibatch), ``n_epochs``, ``gamma``,
 ``gae_lambda``, ``learning_rate``, ``clip_range``, ``ent_coef``, ``vf_coef``, ``max_grad_norm``

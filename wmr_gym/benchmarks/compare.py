@@ -12,7 +12,7 @@ seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
   fastest time-optimal plan family within a torque/grip margin
   (:class:`wmr_gym.controllers.TimeOptimalPointToPose`); ``kanayama`` - the second classical
   tracker (point to pose only);
-* ``ppo`` - the shipped pretrained PPO policy for the env (``agents/pretrained``);
+* ``ppo`` - the shipped pretrained PPO policy for the env (``wmr_gym/pretrained``);
 * ``sb3:PATH`` - any saved SB3 PPO or SAC model (its statistics are found beside it); a
   goal-conditioned one (SAC + HER trained on ``WMRPointToPoseGoal-v1``) runs on
   ``WMRPointToPose-v1``'s seeded episodes, which the goal id draws alike, from the flat
