@@ -450,3 +450,35 @@ def test_train_resumes_a_shipped_policy_whose_bounds_differ(tmp_path):
     proc = run("agents.train", *args)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (logs / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip").is_file()
+
+
+def test_a_missing_extra_met_after_the_command_starts_is_named_and_other_errors_are_not(
+    monkeypatch, capsys
+):
+    """A subcommand may import an optional module only when it gets to it (``benchmark``
+    imports ``yaml`` in its ``main``); a module outside every extra is a bug: its traceback."""
+    import types
+
+    from wmr_gym import cli
+
+    def needs(name):
+        def main(argv):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+        return main
+
+    fake = types.ModuleType("wmr_gym_fake_command")
+    monkeypatch.setitem(sys.modules, fake.__name__, fake)
+    monkeypatch.setitem(cli.COMMANDS, "benchmark", fake.__name__)
+    for module, extra in (("torch.nn", "train"), ("rl_zoo3", "zoo"), ("matplotlib", "plot")):
+        fake.main = needs(module)
+        with pytest.raises(SystemExit) as exc:
+            cli.main(["benchmark"])
+        assert exc.value.code == 2
+        assert f"wmr-gym[{extra}]" in capsys.readouterr().err
+    fake.main = needs("no_such_module_of_ours")
+    with pytest.raises(ModuleNotFoundError, match="no_such_module_of_ours"):
+        cli.main(["benchmark"])
+    monkeypatch.setitem(cli.COMMANDS, "benchmark", "wmr_gym.no_such_command")
+    with pytest.raises(ModuleNotFoundError):
+        cli.main(["benchmark"])
