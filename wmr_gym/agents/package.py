@@ -2,12 +2,12 @@
 
     python -m agents.package RUN_DIR [--which final|best] [--episodes 100] [--seed 1000]
 
-Copies the run's model to ``agents/pretrained/<env>.zip`` and its VecNormalize statistics to
+Copies the run's model to ``wmr_gym/pretrained/<env>.zip`` and its VecNormalize statistics to
 ``<env>.vecnormalize.npz`` (plain arrays, no pickle: :mod:`agents.normalization`), evaluates it
 with :mod:`agents.evaluate` over ``--episodes`` seeded episodes (seeds ``seed ..``, disjoint
 from the training and evaluation-callback seeds), writes ``<env>.json`` (the exact training
 command, seed, timesteps, wall time, throughput, and the evaluation summary) and regenerates
-``agents/pretrained/README.md`` from every such file.
+``wmr_gym/pretrained/README.md`` from every such file.
 """
 
 from __future__ import annotations
@@ -32,9 +32,9 @@ def render_readme(directory: Path) -> str:
         "Written by `python -m agents.package RUN_DIR` from a run of `agents.train`; each row is",
         "that script's record of the run (`<env>.json`), evaluated by `agents.evaluate` on seeded",
         "episodes disjoint from the training seeds. Load one with",
-        "`agents.policy.load_policy('agents/pretrained/<env>.zip')` (the VecNormalize statistics",
-        "beside it, `<env>.vecnormalize.npz`, plain arrays read without unpickling, are loaded",
-        "too), or compare it with `python -m benchmarks.compare`.",
+        "`wmr_gym.pretrained.load_pretrained('<env>')` (needs the `[train]` extra; the VecNormalize",
+        "statistics beside it, `<env>.vecnormalize.npz`, plain arrays read without unpickling, are",
+        "loaded too), or compare it with `wmr-gym benchmark`.",
         "",
         "| env | success rate (95% CI) | episodes (seeds) | model at timestep | run: timesteps, "
         "wall time, timesteps/s | seed | machine |",
