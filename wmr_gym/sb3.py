@@ -27,12 +27,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from .envs.vector import WMRVectorEnv
 
-__all__ = ["SB3VecEnv", "make_sb3_vec_env", "EnvMetricsCallback"]
+__all__ = ["SB3VecEnv", "make_sb3_vec_env", "EnvMetricsCallback", "ObservationFields"]
 
 
 def _scalars(info: dict[str, Any], i: int) -> dict[str, Any]:
@@ -248,3 +250,60 @@ class EnvMetricsCallback(BaseCallback):
             vals = [e[key] for e in self.episodes if key in e]
             name = {"success": "success_rate", "collided": "collision_rate"}.get(key, key)
             self.logger.record(f"env/{name}", float(np.mean(vals)))
+
+
+class ObservationFields(BaseFeaturesExtractor):
+    """A features extractor that gives the policy and value networks only the named fields of
+    ``env_id``'s observation (its :class:`~wmr_gym.tasks.base.ObsLayout`), in the order given:
+    observation content chosen on the policy side, the env's observation unchanged (the
+    baseline controllers read the whole of it).
+
+    It is saved inside the model (SB3 pickles ``policy_kwargs``), so a loaded model selects the
+    same fields wherever it runs. In a hyperparameter yml (rl-zoo3 evaluates the string with no
+    imports of ours, hence ``__import__``)::
+
+        policy_kwargs: "dict(features_extractor_class=__import__('wmr_gym.sb3',
+            fromlist=['ObservationFields']).ObservationFields,
+            features_extractor_kwargs=dict(env_id='WMRPointToPose-v1',
+            fields=['goal_x_robot', 'goal_y_robot', 'speed']))"
+    """
+
+    def __init__(self, observation_space: gym.spaces.Box, env_id: str, fields: Sequence[str]):
+        import wmr_gym  # noqa: F401  (registers the ids)
+
+        layout = _layout_of(env_id)
+        names = [f.name for f in layout.fields]
+        if not isinstance(fields, (list, tuple)) or not fields:
+            raise ValueError(f"ObservationFields: fields must be a non-empty list, got {fields!r}")
+        unknown = [f for f in fields if f not in names]
+        if unknown:
+            raise ValueError(
+                f"ObservationFields: {env_id} has no observation field(s) {unknown}; "
+                f"its fields: {names}"
+            )
+        if len(set(fields)) != len(fields):
+            raise ValueError(f"ObservationFields: fields repeat: {list(fields)}")
+        shape = getattr(observation_space, "shape", None)
+        if shape != (len(names),):
+            raise ValueError(
+                f"ObservationFields: the observation space has shape {shape}, but {env_id}'s "
+                f"layout has {len(names)} fields (is env_id the env this model runs on?)"
+            )
+        super().__init__(observation_space, len(fields))
+        self.env_id, self.fields = env_id, tuple(fields)
+        self.register_buffer("index", th.as_tensor([names.index(f) for f in fields]))
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return observations.index_select(-1, self.index)
+
+
+def _layout_of(env_id: str):
+    """The observation layout of a registered wmr_gym id (makes one env, reads it, closes it)."""
+    env = gym.make(env_id)
+    try:
+        layout = getattr(env.unwrapped, "observation_layout", None)
+        if layout is None:
+            raise ValueError(f"ObservationFields: {env_id!r} is not a wmr_gym env")
+        return layout
+    finally:
+        env.close()

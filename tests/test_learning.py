@@ -1,0 +1,99 @@
+"""What a researcher training on the envs relies on: the policy-side observation selection
+(:class:`wmr_gym.sb3.ObservationFields`) and the env's own metrics in TensorBoard."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wmr_gym  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+import torch  # noqa: E402
+from stable_baselines3 import PPO  # noqa: E402
+
+from wmr_gym.sb3 import ObservationFields, make_sb3_vec_env  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+P2P = "WMRPointToPose-v1"
+FIELDS = ["goal_x_robot", "goal_y_robot", "speed"]
+
+
+def _model(tmp_path=None):
+    torch.manual_seed(0)
+    venv = make_sb3_vec_env(P2P, 2, seed=0)
+    kwargs = dict(
+        features_extractor_class=ObservationFields,
+        features_extractor_kwargs=dict(env_id=P2P, fields=FIELDS),
+        net_arch=[8],
+    )
+    return PPO("MlpPolicy", venv, n_steps=8, batch_size=16, policy_kwargs=kwargs, seed=0)
+
+
+def test_the_policy_sees_only_the_named_fields_and_keeps_them_when_loaded(tmp_path):
+    model = _model()
+    layout = gym.make(P2P).unwrapped.observation_layout
+    obs = gym.make(P2P).reset(seed=3)[0]
+    act = model.predict(obs, deterministic=True)[0]
+    other = obs.copy()
+    for name in ("x_est", "y_est", "goal_x", "goal_theta", "yaw_rate"):  # not selected
+        other[layout[name]] += 1.5
+    assert np.array_equal(model.predict(other, deterministic=True)[0], act)
+    moved = obs.copy()
+    moved[layout["goal_y_robot"]] += 1.5  # selected
+    assert not np.allclose(model.predict(moved, deterministic=True)[0], act)
+    model.save(tmp_path / "m.zip")
+    loaded = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.policy.features_extractor.fields == tuple(FIELDS)
+    for o in (obs, other, moved):
+        assert np.array_equal(
+            loaded.predict(o, deterministic=True)[0], model.predict(o, deterministic=True)[0]
+        )
+
+
+def test_observation_fields_name_what_is_wrong():
+    space = gym.make(P2P).observation_space
+    with pytest.raises(ValueError, match="no observation field.*'x_true'"):
+        ObservationFields(space, P2P, ["speed", "x_true"])
+    with pytest.raises(ValueError, match="repeat"):
+        ObservationFields(space, P2P, ["speed", "speed"])
+    with pytest.raises(ValueError, match="non-empty"):
+        ObservationFields(space, P2P, [])
+    wf_space = gym.make("WMRWallFollow-v1").observation_space
+    with pytest.raises(ValueError, match="shape"):
+        ObservationFields(wf_space, P2P, ["speed"])  # another env's observations
+
+
+def test_tensorboard_gets_the_envs_metrics_from_a_training_run(tmp_path):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tb = tmp_path / "tb"
+    cmd = [
+        sys.executable, "-m", "agents.train", "--env", P2P, "--n-envs", "4", "-n", "1024",
+        "--log-folder", str(tmp_path / "runs"), "-tb", str(tb), "--eval-freq", "100000",
+        "--no-progress", "-params", "n_steps:64", "batch_size:128", "n_epochs:1",
+        "--env-kwargs", "max_episode_steps:20",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    events = list(tb.rglob("events.out.tfevents.*"))
+    assert events, list(tb.rglob("*"))
+    acc = EventAccumulator(str(events[0].parent))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    terms = gym.make(P2P).unwrapped.task.REWARD_WEIGHTS  # every reward term the task declares
+    wanted = {"env/success_rate", "env/collision_rate", "env/saturated_fraction"}
+    wanted |= {"env/cost_per_step"} | {f"env/reward/{t}" for t in terms}
+    assert wanted <= tags, sorted(wanted - tags)
+    # 4 robots x 256 steps of 20-step episodes: every rollout after the first ends episodes,
+    # and the metrics are rates and fractions
+    for tag in ("env/success_rate", "env/collision_rate", "env/saturated_fraction"):
+        values = [e.value for e in acc.Scalars(tag)]
+        assert len(values) == 4 and all(0.0 <= v <= 1.0 for v in values), (tag, values)
+    # a time penalty is paid on every step: its episode sum is -weight * dt * 20 steps
+    time_sum = acc.Scalars("env/reward/time")[-1].value
+    assert time_sum == pytest.approx(-terms["time"] * 0.05 * 20, rel=1e-5)
