@@ -268,6 +268,8 @@ class ObservationFields(BaseFeaturesExtractor):
             fields=['goal_x_robot', 'goal_y_robot', 'speed']))"
     """
 
+    index: th.Tensor
+
     def __init__(self, observation_space: gym.spaces.Box, env_id: str, fields: Sequence[str]):
         import wmr_gym  # noqa: F401  (registers the ids)
 
