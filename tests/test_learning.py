@@ -1,6 +1,7 @@
 """What a researcher training on the envs relies on: the policy-side observation selection
 (:class:`wmr_gym.sb3.ObservationFields`) and the env's own metrics in TensorBoard."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -97,3 +98,38 @@ def test_tensorboard_gets_the_envs_metrics_from_a_training_run(tmp_path):
     # a time penalty is paid on every step: its episode sum is -weight * dt * 20 steps
     time_sum = acc.Scalars("env/reward/time")[-1].value
     assert time_sum == pytest.approx(-terms["time"] * 0.05 * 20, rel=1e-5)
+
+
+def test_seeds_sweep_trains_evaluates_each_seed_and_resumes(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    from wmr_gym.agents.seeds import main as seeds
+
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    argv = ["--env", P2P, "--seeds", "0", "1", "-f", str(runs), "--out", str(out)]
+    argv += ["-n", "256", "--n-envs", "2", "--episodes", "2", "--eval-freq", "128"]
+    argv += ["-params", "n_steps:64", "batch_size:64", "n_epochs:1"]
+    summary = seeds(argv)
+    assert [(r["env"], r["seed"]) for r in summary["runs"]] == [(P2P, 0), (P2P, 1)]
+    for r in summary["runs"]:
+        ev = json.loads((out / r["evaluation"]).read_text())
+        assert [e["seed"] for e in ev["episodes"]] == [1000, 1001]  # the held-out seeds
+        assert r["success_rate"] == ev["success_rate"] and not r["demonstrations"]
+        assert Path(r["run_dir"]).is_dir() and r["num_timesteps"] >= 256
+    assert json.loads((out / "ppo_summary.json").read_text())["envs"][P2P]["runs"] == 2
+    assert (out / "ppo_learning_curves.png").stat().st_size > 0
+    before = sorted(p.name for p in (runs / "ppo").iterdir())
+    seeds(argv)  # both runs are in the summary: nothing is trained again
+    assert sorted(p.name for p in (runs / "ppo").iterdir()) == before
+    assert "in " in capsys.readouterr().out
+
+
+def test_seeds_sweep_checks_its_output_paths_before_training(tmp_path):
+    from wmr_gym.agents.seeds import main as seeds
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(SystemExit) as e:
+        seeds(["--env", P2P, "-f", str(tmp_path / "runs"), "--out", str(blocker)])
+    assert e.value.code == 2 and not (tmp_path / "runs").exists()
+    with pytest.raises(SystemExit):
+        seeds(["--env", "CartPole-v1", "-f", str(tmp_path / "runs")])

@@ -52,7 +52,37 @@ def parse_literal(value: Any) -> Any:
 def _literal(node: ast.AST) -> Any:
     if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "dict":
         return {kw.arg: _literal(kw.value) for kw in node.keywords}
+    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Call):
+        return _wmr_gym_class(node)
     return ast.literal_eval(node)
+
+
+def _wmr_gym_class(node: ast.Attribute) -> Any:
+    """``__import__('wmr_gym.sb3', fromlist=['X']).X``: a class of wmr_gym's, named the one way
+    that rl-zoo3's ``eval`` of the same string also understands (it imports nothing of ours).
+    Only wmr_gym modules are imported; nothing is evaluated."""
+    call = node.value
+    assert isinstance(call, ast.Call)
+    module = call.args[0].value if call.args and isinstance(call.args[0], ast.Constant) else None
+    if (
+        getattr(call.func, "id", None) != "__import__"
+        or not isinstance(module, str)
+        or not (module == "wmr_gym" or module.startswith("wmr_gym."))
+        or not any(
+            kw.arg == "fromlist" and node.attr in ast.literal_eval(kw.value)
+            for kw in call.keywords
+        )
+    ):
+        raise ValueError(
+            f"only wmr_gym classes may be named, as __import__('wmr_gym.<module>', "
+            f"fromlist=['<Name>']).<Name>; got {ast.unparse(node)!r}"
+        )
+    import importlib
+
+    try:
+        return getattr(importlib.import_module(module), node.attr)
+    except (ImportError, AttributeError) as e:
+        raise ValueError(f"cannot find {module}.{node.attr}: {e}") from None
 
 
 #: ``--vec-env`` kinds: the native vector env (one process, N robots in one pymunk Space), or

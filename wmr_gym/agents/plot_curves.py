@@ -1,16 +1,18 @@
-"""Learning curves of ``agents.train`` runs: evaluation success rate against timesteps and
-against wall-clock time, and the evaluation's mean reward per step (each run's own reward, so
-comparable only between runs of one reward), one line per run.
+"""Learning curves of ``agents.train`` runs: evaluation success rate and mean episode return
+against timesteps and against wall-clock time. Runs given the same label are seeds of one
+setting: they are drawn as their mean with a band from the lowest to the highest seed.
 
     python -m agents.plot_curves RUN_DIR[=LABEL] ... [--out docs/learning_curves.png]
         [--data docs/learning_curves.json]
     python -m agents.plot_curves --from-data docs/learning_curves.json --out ...
 
-Reads each run's ``eval/evaluations.npz`` (the evaluation callback's success per episode at
-each evaluation: ``successes``, ``timesteps``), the wall time of those evaluations from the
-run's TensorBoard events (``eval/success_rate``; minutes since the run's first event) and the
-run's ``command.txt`` and ``train_summary.json``. ``--data`` writes what was plotted (and where
-it came from) as JSON, so that ``--from-data`` redraws the figure without the run folders.
+Reads each run's ``eval/evaluations.npz`` (the evaluation callback's success and return per
+episode at each evaluation: ``successes``, ``results``, ``timesteps``), the wall time of those
+evaluations from the run's TensorBoard events (``eval/success_rate``; minutes since the run's
+first event) and the run's ``command.txt`` and ``train_summary.json``. ``--data`` writes what
+was plotted (and where it came from) as JSON, so that ``--from-data`` redraws the figure
+without the run folders. Returns are each run's own reward (comparable only between runs of
+one env and reward).
 """
 
 from __future__ import annotations
@@ -56,9 +58,11 @@ def read_run(run: Path, label: str | None = None) -> dict[str, Any]:
             fail(f"run {run}: {path} has no successes (the env reports no is_success)")
         steps, succ = d["timesteps"].astype(int), d["successes"].astype(float)
         per_step = d["results"].sum(axis=1) / np.maximum(d["ep_lengths"].sum(axis=1), 1)
+        returns = d["results"].mean(axis=1)
     summary_path = run / "train_summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    command = (run / "command.txt").read_text().strip() if (run / "command.txt").is_file() else ""
+    commands = [p for p in (run / "command.txt", *run.glob("*/command.txt")) if p.is_file()]
+    command = commands[0].read_text().strip() if commands else ""
     return {
         "label": label or run.name,
         "run": str(run),
@@ -69,46 +73,60 @@ def read_run(run: Path, label: str | None = None) -> dict[str, Any]:
         "timesteps": steps.tolist(),
         "success_rate": succ.mean(axis=1).tolist(),
         "reward_per_step": per_step.tolist(),
+        "episode_return": returns.tolist(),
         "episodes_per_evaluation": int(succ.shape[1]),
         "wall_min": _wall_minutes(run, len(steps)),
     }
 
 
+def _groups(curves: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for c in curves:
+        groups.setdefault(c["label"], []).append(c)
+    return groups
+
+
 def plot(curves: list[dict[str, Any]], out: Path, title: str) -> None:
+    """Success (%) and mean episode return against timesteps and wall time, one colour per
+    label: the mean over its runs, and a band from the lowest to the highest run."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(14, 4.8))
-    for c in curves:
-        n = c["episodes_per_evaluation"]
-        label = f"{c['label']} ({n} episodes per evaluation)"
-        success = 100 * np.array(c["success_rate"])
-        (line,) = ax1.plot(np.array(c["timesteps"]) / 1e3, success, "o-", ms=3, label=label)
-        if c["wall_min"] is not None:
-            ax2.plot(c["wall_min"], success, "o-", ms=3, color=line.get_color())
-        ax3.plot(
-            np.array(c["timesteps"]) / 1e3,
-            c["reward_per_step"],
-            "o-",
-            ms=3,
-            color=line.get_color(),
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.4))
+    for k, (label, runs) in enumerate(_groups(curves).items()):
+        n = min(len(c["timesteps"]) for c in runs)  # evaluations every run reached
+        color = f"C{k % 10}"
+        steps = np.array(runs[0]["timesteps"][:n]) / 1e6
+        walls = [c["wall_min"][:n] for c in runs if c["wall_min"] is not None]
+        wall = np.mean(walls, axis=0) if len(walls) == len(runs) else None
+        eps = runs[0]["episodes_per_evaluation"]
+        name = (
+            f"{label}: {len(runs)} run{'s' if len(runs) > 1 else ''}, {eps} episodes per evaluation"
         )
-    ax1.set_xlabel("environment timesteps (thousands)")
-    ax2.set_xlabel("wall-clock time since the run's start (min, log scale)")
-    ax2.set_xscale("log")
-    ax3.set_xlabel("environment timesteps (thousands)")
-    ax1.set_ylabel("evaluation success rate (%)")
-    ax2.set_ylabel("evaluation success rate (%)")
-    ax3.set_ylabel("evaluation mean reward per step\n(each run's own reward, -)")
-    for ax in (ax1, ax2):
-        ax.set_ylim(-3, 103)
-    for ax in (ax1, ax2, ax3):
+        for row, key, scale in ((0, "success_rate", 100.0), (1, "episode_return", 1.0)):
+            ys = scale * np.array([c.get(key, [np.nan] * n)[:n] for c in runs], dtype=float)
+            mean = ys.mean(axis=0)
+            for col, x in ((0, steps), (1, wall)):
+                if x is None:
+                    continue
+                ax = axes[row, col]
+                ax.plot(x, mean, "o-", ms=3, color=color, label=name if row == col == 0 else None)
+                if len(runs) > 1:
+                    ax.fill_between(x, ys.min(axis=0), ys.max(axis=0), color=color, alpha=0.2)
+    for row in (0, 1):
+        axes[row, 0].set_xlabel("environment timesteps (millions)")
+        axes[row, 1].set_xlabel("wall-clock time since the run's start (min)")
+    for col in (0, 1):
+        axes[0, col].set_ylabel("evaluation success rate (%)")
+        axes[0, col].set_ylim(-3, 103)
+        axes[1, col].set_ylabel("evaluation mean episode return\n(each env's own reward, -)")
+    for ax in axes.flat:
         ax.grid(alpha=0.3)
     fig.legend(loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.12, 1, 0.95))
+    fig.suptitle(title + "\nlines: mean over runs; bands: lowest to highest run", fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
     fig.savefig(out, dpi=120)
     plt.close(fig)
 

@@ -1,0 +1,156 @@
+"""From-scratch training over several seeds, each final policy evaluated on held-out seeds, and
+the learning curves: the evidence that a hyperparameter file learns an env.
+
+    python -m agents.seeds --env WMRWallFollow-v1 WMRPointToPose-v1 --seeds 0 1 2 \\
+        [--algo ppo] [-f runs/seeds] [--out docs/seeds] [--episodes 100] [--eval-seed 1000]
+        [--eval-freq 100000] [-n N] [--n-envs N] [-P] [-params KEY:VALUE ...]
+
+For every env and seed, one ``agents.train`` run with the hyperparameter file's settings and no
+demonstrations (``-f``/``<algo>``/``<env>_<k>``), then ``agents.evaluate`` of its final model on
+``--episodes`` episodes seeded ``--eval-seed, --eval-seed + 1, ...`` (disjoint from the training
+robots' seeds ``seed .. seed + n_envs - 1`` and the evaluation callback's ``seed + 10000 ..``).
+Writes, in ``--out``: ``<algo>_<env>_seed<s>.json`` (the evaluation: summary and every
+episode), ``<algo>_summary.json`` (per run: command, timesteps, wall time, throughput, held-out
+success and the evaluation's summary; per env: mean, lowest and highest success over the seeds),
+and ``<algo>_learning_curves.png`` / ``.json`` (:mod:`wmr_gym.agents.plot_curves`, one label per
+env: mean over the seeds and a band from the lowest to the highest). Every output path is checked
+before the first run; a run already in ``<algo>_summary.json`` is not repeated unless ``--force``
+(an interrupted sweep resumes), and the summary is rewritten whole after every run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+from pathlib import Path
+from typing import Any
+
+from .common import check_output_dir, check_wmr_env, fail, int_at_least
+
+
+def machine() -> str:
+    import os
+
+    return f"{platform.machine()} {platform.system()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    ap = argparse.ArgumentParser(
+        prog="python -m wmr_gym.agents.seeds",
+        description=__doc__,
+        formatter_class=argparse.RawTextHelpFormatter,
+    )
+    ap.add_argument("--env", nargs="+", required=True, help="wmr_gym env ids")
+    ap.add_argument("--seeds", nargs="+", type=int_at_least(0), default=[0, 1, 2])
+    ap.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    ap.add_argument("-f", "--log-folder", default="runs/seeds")
+    ap.add_argument("--out", default="docs/seeds", help="folder for the evaluations and curves")
+    ap.add_argument("--episodes", type=int_at_least(1), default=100)
+    ap.add_argument("--eval-seed", type=int_at_least(0), default=1000)
+    ap.add_argument("--eval-freq", type=int_at_least(1), default=100_000)
+    ap.add_argument("-n", "--n-timesteps", type=int_at_least(1), default=None)
+    ap.add_argument("--n-envs", type=int_at_least(1), default=None)
+    ap.add_argument("-P", "--progress", action="store_true", help="progress bars")
+    ap.add_argument("-params", "--hyperparams", nargs="+", default=[], metavar="KEY:VALUE")
+    ap.add_argument("--force", action="store_true", help="repeat runs already in the summary")
+    args = ap.parse_args(argv)
+    for env_id in args.env:
+        problem = check_wmr_env(env_id)
+        if problem:
+            ap.error(problem)
+    if len(set(args.seeds)) != len(args.seeds):
+        ap.error(f"--seeds repeat: {args.seeds}")
+    for flag, folder in (("-f", args.log_folder), ("--out", args.out)):
+        problem = check_output_dir(folder, flag)
+        if problem:
+            ap.error(problem)
+    from .evaluate import main as evaluate
+    from .plot_curves import main as plot_curves
+    from .train import main as train
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary_path = out / f"{args.algo}_summary.json"
+    summary: dict[str, Any] = {"algo": args.algo, "machine": machine(), "runs": [], "envs": {}}
+    if summary_path.is_file() and not args.force:
+        summary = json.loads(summary_path.read_text())
+    done = {(r["env"], r["seed"]) for r in summary["runs"]}
+    for env_id in args.env:
+        for seed in args.seeds:
+            if (env_id, seed) in done:
+                print(f"{env_id} seed {seed}: in {summary_path} already (--force repeats it)")
+                continue
+            cmd = ["--env", env_id, "--algo", args.algo, "--seed", str(seed)]
+            cmd += ["-f", args.log_folder, "--eval-freq", str(args.eval_freq)]
+            cmd += ["-P"] if args.progress else ["--no-progress"]
+            if args.n_timesteps is not None:
+                cmd += ["-n", str(args.n_timesteps)]
+            if args.n_envs is not None:
+                cmd += ["--n-envs", str(args.n_envs)]
+            if args.hyperparams:
+                cmd += ["-params", *args.hyperparams]
+            run = train(cmd)
+            if run["interrupted"]:
+                fail(f"{env_id} seed {seed}: training interrupted; nothing recorded", 130)
+            ev_path = out / f"{args.algo}_{env_id}_seed{seed}.json"
+            ev = evaluate(
+                [run["model"], "--env", env_id, "--episodes", str(args.episodes)]
+                + ["--seed", str(args.eval_seed), "--json", str(ev_path)]
+            )
+            summary["runs"] = [
+                r for r in summary["runs"] if (r["env"], r["seed"]) != (env_id, seed)
+            ] + [
+                {
+                    "env": env_id,
+                    "seed": seed,
+                    "command": "python -m agents.train " + " ".join(cmd),
+                    "run_dir": run["run_dir"],
+                    "num_timesteps": run["num_timesteps"],
+                    "wall_time_s": run["wall_time_s"],
+                    "timesteps_per_s": run["timesteps_per_s"],
+                    "demonstrations": bool(run["behaviour_cloning"]),
+                    "eval_seeds": [args.eval_seed, args.eval_seed + args.episodes - 1],
+                    "success_rate": ev["success_rate"],
+                    "evaluation": ev_path.name,
+                    "evaluation_summary": ev,
+                }
+            ]
+            _aggregate(summary)
+            summary_path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    runs = [f"{r['run_dir']}={r['env']}" for r in summary["runs"] if Path(r["run_dir"]).is_dir()]
+    if runs:
+        plot_curves(
+            runs
+            + ["--out", str(out / f"{args.algo}_learning_curves.png")]
+            + ["--data", str(out / f"{args.algo}_learning_curves.json")]
+            + ["--title", f"{args.algo.upper()} from scratch ({summary['machine']})"]
+        )
+    for env_id, agg in summary["envs"].items():
+        print(
+            f"{env_id}: held-out success {100 * agg['success_mean']:.1f}% mean over "
+            f"{agg['runs']} seeds (lowest {100 * agg['success_min']:.0f}%, highest "
+            f"{100 * agg['success_max']:.0f}%), wall time {agg['wall_time_s_max'] / 60:.1f} min "
+            f"at most"
+        )
+    return summary
+
+
+def _aggregate(summary: dict[str, Any]) -> None:
+    envs: dict[str, Any] = {}
+    for env_id in sorted({r["env"] for r in summary["runs"]}):
+        rows = [r for r in summary["runs"] if r["env"] == env_id]
+        succ = [r["success_rate"] for r in rows]
+        envs[env_id] = {
+            "runs": len(rows),
+            "seeds": [r["seed"] for r in rows],
+            "success_mean": sum(succ) / len(succ),
+            "success_min": min(succ),
+            "success_max": max(succ),
+            "wall_time_s_max": max(r["wall_time_s"] for r in rows),
+        }
+    summary["envs"] = envs
+
+
+if __name__ == "__main__":
+    main()
