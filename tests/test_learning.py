@@ -133,3 +133,43 @@ def test_seeds_sweep_checks_its_output_paths_before_training(tmp_path):
     assert e.value.code == 2 and not (tmp_path / "runs").exists()
     with pytest.raises(SystemExit):
         seeds(["--env", "CartPole-v1", "-f", str(tmp_path / "runs")])
+
+
+def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
+    """30,000 timesteps of PPO with ppo.yml's point-to-pose policy (its observation fields,
+    initial std and gamma; smaller rollouts) raise the deterministic policy's mean return on ten
+    fixed episodes. Measured when written: from -1.0..-1.1 to +1.5..+2.5 for training seeds
+    0, 1, 2 (the approach potential alone is worth the start's distance, 3-8 m)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from wmr_gym.agents.common import load_hyperparams, parse_literal
+
+    torch.set_num_threads(1)
+    hp = load_hyperparams("ppo", P2P)
+    kwargs = parse_literal(hp["policy_kwargs"])
+    assert kwargs["features_extractor_class"] is ObservationFields
+    short = {"max_episode_steps": 200}
+    venv = VecNormalize(make_sb3_vec_env(P2P, 32, seed=0, env_kwargs=short), gamma=hp["gamma"])
+    model = PPO(
+        "MlpPolicy", venv, n_steps=64, batch_size=512, n_epochs=10, gamma=hp["gamma"],
+        learning_rate=3e-4, seed=0, device="cpu", policy_kwargs=kwargs,
+    )  # fmt: skip
+
+    def mean_return() -> float:
+        venv.training = False
+        total = 0.0
+        for seed in range(5000, 5010):
+            env = gym.make(P2P, **short)
+            obs, _ = env.reset(seed=seed)
+            done = False
+            while not done:
+                act = model.predict(venv.normalize_obs(obs), deterministic=True)[0]
+                obs, r, term, trunc, _ = env.step(act)
+                total, done = total + float(r), term or trunc
+        venv.training = True
+        return total / 10
+
+    before = mean_return()
+    model.learn(30_000)
+    after = mean_return()
+    assert after > before + 1.0, (before, after)

@@ -921,6 +921,8 @@ def _plain(value: Any) -> Any:
         return [_plain(v) for v in value]
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
+    if isinstance(value, type):  # as the hyperparameter files name a class (common._literal)
+        return f"__import__({value.__module__!r}, fromlist=[{value.__name__!r}]).{value.__name__}"
     return str(value)
 
 

@@ -1,27 +1,32 @@
 # PPO hyperparameters, keyed by env id, in rl-zoo3's format; rl-zoo3 reads this file unchanged:
 #   python -m rl_zoo3.train --algo ppo --env WMRWallFollow-v1 --gym-packages wmr_gym \
-#       -conf agents/hyperparams/ppo.yml
-# The envs' useful torques are a few N m of the +/-30 N m range: a small initial action std
-# (log_std_init -2.3, std 0.1) keeps exploration from spinning the robot at full torque.
+#       -conf wmr_gym/agents/hyperparams/ppo.yml
+# From scratch, no demonstrations (agents/README.md, "PPO from scratch", says what mattered):
+# * initial action std 0.2 (log_std_init -1.6) of the +/-30 N m range: cruising takes ~1.5 N m
+#   (a = 0.05) and std 0.1 explored too little to leave "creep and stop"; std 0.2 still keeps
+#   exploration from spinning the robot at full torque;
+# * a linearly decaying learning rate (lin_3e-4): at a constant 3e-4 both envs reached their
+#   best success and then lost 10-45 points of it;
+# * wall following: gamma 0.995 (a 10 s horizon at 20 Hz, long enough to see a corner coming);
+# * point to pose: the policy sees only the goal-relative fields (wmr_gym.sb3.ObservationFields),
+#   not the absolute pose estimate and goal (the classical controllers read those);
 # 128 envs x 64 steps per rollout (8192 samples, 4 minibatches of 2048, 10 epochs): sized for
-# the native vector env (agents.train --vec-env native, the default), where one vector step of
-# 128 robots costs little more than a few single-env steps; PPO's update then dominates less.
-# (The pretrained policies were trained with 8 envs x 256 steps, batch 256: agents/pretrained.)
+# the native vector env (agents.train --vec-env native, the default).
 WMRWallFollow-v1:
   n_envs: 128
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
   n_steps: 64
   batch_size: 2048
   n_epochs: 10
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: lin_3e-4
   ent_coef: 0.0
   clip_range: 0.2
   max_grad_norm: 0.5
-  policy_kwargs: "dict(log_std_init=-2.3, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs: {}
 
 WMRPointToPose-v1:
@@ -34,9 +39,13 @@ WMRPointToPose-v1:
   n_epochs: 10
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: lin_3e-4
   ent_coef: 0.0
   clip_range: 0.2
   max_grad_norm: 0.5
-  policy_kwargs: "dict(log_std_init=-2.3, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]),
+    features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
+    features_extractor_kwargs=dict(env_id='WMRPointToPose-v1', fields=['goal_x_robot',
+    'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
+    'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
