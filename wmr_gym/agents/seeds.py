@@ -9,8 +9,9 @@ For every env and seed, one ``agents.train`` run with the hyperparameter file's 
 demonstrations (``-f``/``<algo>``/``<env>_<k>``), then ``agents.evaluate`` of its final model on
 ``--episodes`` episodes seeded ``--eval-seed, --eval-seed + 1, ...`` (disjoint from the training
 robots' seeds ``seed .. seed + n_envs - 1`` and the evaluation callback's ``seed + 10000 ..``).
-Writes, in ``--out``: ``<algo>_<env>_seed<s>.json`` (the evaluation: summary and every
-episode), ``<algo>_summary.json`` (per run: command, timesteps, wall time, throughput, held-out
+Writes, in ``--out``: ``<algo>_<env>_seed<s>.json`` (the final model's evaluation: summary
+and every episode; ``..._best.json`` the same for the run's ``best_model.zip``, the evaluation
+callback's choice on its own seeds), ``<algo>_summary.json`` (per run: command, timesteps, wall time, throughput, held-out
 success and the evaluation's summary; per env: mean, lowest and highest success over the seeds),
 and ``<algo>_learning_curves.png`` / ``.json`` (:mod:`wmr_gym.agents.plot_curves`, one label per
 env: mean over the seeds and a band from the lowest to the highest). Every output path is checked
@@ -94,9 +95,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             if run["interrupted"]:
                 fail(f"{env_id} seed {seed}: training interrupted; nothing recorded", 130)
             ev_path = out / f"{args.algo}_{env_id}_seed{seed}.json"
-            ev = evaluate(
-                [run["model"], "--env", env_id, "--episodes", str(args.episodes)]
-                + ["--seed", str(args.eval_seed), "--json", str(ev_path)]
+            held_out = ["--env", env_id, "--episodes", str(args.episodes)]
+            held_out += ["--seed", str(args.eval_seed)]
+            ev = evaluate([run["model"], *held_out, "--json", str(ev_path)])
+            best = Path(run["run_dir"]) / "best_model.zip"
+            best_path = out / f"{args.algo}_{env_id}_seed{seed}_best.json"
+            ev_best = (
+                evaluate([str(best), *held_out, "--json", str(best_path)])
+                if best.is_file()
+                else None
             )
             summary["runs"] = [
                 r for r in summary["runs"] if (r["env"], r["seed"]) != (env_id, seed)
@@ -114,6 +121,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                     "success_rate": ev["success_rate"],
                     "evaluation": ev_path.name,
                     "evaluation_summary": ev,
+                    # the evaluation callback's best model (chosen on its own seeds)
+                    "best_success_rate": None if ev_best is None else ev_best["success_rate"],
+                    "best_evaluation": None if ev_best is None else best_path.name,
+                    "best_evaluation_summary": ev_best,
                 }
             ]
             _aggregate(summary)
@@ -132,6 +143,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"{agg['runs']} seeds (lowest {100 * agg['success_min']:.0f}%, highest "
             f"{100 * agg['success_max']:.0f}%), wall time {agg['wall_time_s_max'] / 60:.1f} min "
             f"at most"
+            + (
+                f"; best models {100 * agg['best_success_mean']:.1f}% mean, lowest "
+                f"{100 * agg['best_success_min']:.0f}%"
+                if agg.get("best_success_mean") is not None
+                else ""
+            )
         )
     return summary
 
@@ -141,6 +158,7 @@ def _aggregate(summary: dict[str, Any]) -> None:
     for env_id in sorted({r["env"] for r in summary["runs"]}):
         rows = [r for r in summary["runs"] if r["env"] == env_id]
         succ = [r["success_rate"] for r in rows]
+        best = [r["best_success_rate"] for r in rows if r.get("best_success_rate") is not None]
         envs[env_id] = {
             "runs": len(rows),
             "seeds": [r["seed"] for r in rows],
@@ -148,6 +166,8 @@ def _aggregate(summary: dict[str, Any]) -> None:
             "success_min": min(succ),
             "success_max": max(succ),
             "wall_time_s_max": max(r["wall_time_s"] for r in rows),
+            "best_success_mean": sum(best) / len(best) if best else None,
+            "best_success_min": min(best) if best else None,
         }
     summary["envs"] = envs
 

@@ -8,6 +8,7 @@
 # * a linearly decaying learning rate (lin_3e-4): at a constant 3e-4 both envs reached their
 #   best success and then lost 10-45 points of it;
 # * wall following: gamma 0.995 (a 10 s horizon at 20 Hz, long enough to see a corner coming);
+# * point to pose: clip_range 0.1 (0.2 reached its best sooner and lost more of it after);
 # * point to pose: the policy sees only the goal-relative fields (wmr_gym.sb3.ObservationFields),
 #   not the absolute pose estimate and goal (the classical controllers read those);
 # 128 envs x 64 steps per rollout (8192 samples, 4 minibatches of 2048, 10 epochs): sized for
@@ -41,7 +42,7 @@ WMRPointToPose-v1:
   gae_lambda: 0.95
   learning_rate: lin_3e-4
   ent_coef: 0.0
-  clip_range: 0.2
+  clip_range: 0.1
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]),
     features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,

@@ -42,38 +42,48 @@ WMRPointToPoseGoal-v1:
   policy_kwargs: "dict(net_arch=[256, 256])"
   env_kwargs: {reward_type: 'dense', max_episode_steps: 300}
 
-# The flat ids (Box observations; the tasks' own shaped rewards), plain SAC, untuned: no run
-# of these has been made. They are here so that SAC runs on both envs (agents.train --algo sac).
+# The flat ids (Box observations; the tasks' own shaped rewards), plain SAC from scratch, with
+# what PPO's runs taught (ppo.yml): point to pose sees only its goal-relative fields
+# (wmr_gym.sb3.ObservationFields), wall following discounts with gamma 0.995. Exploration is
+# gSDE (use_sde) starting at std 0.2 (log_std_init -1.6), as PPO's: SAC's default unit std
+# explores at +/-30 N m. Sized for a ~15-minute budget on 2 CPU cores: 16 robots per vector step,
+# 1 gradient step per vector step (16 env steps), 128x128 networks. Results: agents/README.md.
 WMRPointToPose-v1:
   n_envs: 16
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 8e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
-  buffer_size: 1000000
+  buffer_size: 800000
   batch_size: 256
   learning_rate: !!float 3e-4
-  gamma: 0.99
-  tau: 0.005
+  gamma: 0.995
+  tau: 0.01
   ent_coef: 'auto'
   train_freq: 1
-  gradient_steps: 2
+  gradient_steps: 1
   learning_starts: 10000
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  use_sde: True
+  policy_kwargs: "dict(log_std_init=-1.6, net_arch=[128, 128],
+    features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
+    features_extractor_kwargs=dict(env_id='WMRPointToPose-v1', fields=['goal_x_robot',
+    'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
+    'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
 
 WMRWallFollow-v1:
   n_envs: 16
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 8e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
-  buffer_size: 1000000
+  buffer_size: 800000
   batch_size: 256
   learning_rate: !!float 3e-4
-  gamma: 0.99
-  tau: 0.005
+  gamma: 0.995
+  tau: 0.01
   ent_coef: 'auto'
   train_freq: 1
-  gradient_steps: 2
+  gradient_steps: 1
   learning_starts: 10000
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  use_sde: True
+  policy_kwargs: "dict(log_std_init=-1.6, net_arch=[128, 128])"
   env_kwargs: {}
