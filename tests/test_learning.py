@@ -173,3 +173,34 @@ def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
     model.learn(30_000)
     after = mean_return()
     assert after > before + 1.0, (before, after)
+
+
+def test_package_ships_a_run_with_its_provenance_and_checks_before_copying(tmp_path):
+    from wmr_gym.agents.package import main as package
+    from wmr_gym.agents.train import main as train
+
+    run = train(
+        ["--env", P2P, "--n-envs", "2", "-n", "256", "-f", str(tmp_path / "runs"), "--seed", "4"]
+        + ["--eval-freq", "128", "--eval-episodes", "1", "--no-progress"]
+        + ["-params", "n_steps:64", "batch_size:64", "n_epochs:1"]
+    )
+    run_dir, dest = Path(run["run_dir"]), tmp_path / "pretrained"
+    rec = package([str(run_dir), "--which", "best", "--episodes", "2", "--dest", str(dest)])
+    command = (run_dir / P2P / "command.txt").read_text().strip()
+    assert rec["command"] == command and "--seed 4" in command
+    assert rec["demonstrations"] is False and rec["seed"] == 4
+    assert rec["evaluation"]["episodes"] == 2 and rec["eval_seed"] == 1000
+    assert json.loads((dest / f"{P2P}.json").read_text()) == json.loads(json.dumps(rec))
+    assert {p.name for p in dest.iterdir()} == {
+        f"{P2P}.json",
+        f"{P2P}.zip",
+        f"{P2P}.vecnormalize.npz",
+        "README.md",
+    }
+    assert "PPO from scratch" in (dest / "README.md").read_text()
+    # a run without its command is refused before anything is copied
+    (run_dir / P2P / "command.txt").unlink()
+    empty = tmp_path / "empty"
+    with pytest.raises(SystemExit, match="command.txt"):
+        package([str(run_dir), "--dest", str(empty)])
+    assert not empty.exists()

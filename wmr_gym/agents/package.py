@@ -89,6 +89,12 @@ def main(argv: list[str] | None = None) -> dict:
         stats = load_stats(stats_path)
     except StatisticsError as e:
         raise SystemExit(f"error: {e}") from None
+    # the command as run: <run>/<env>/command.txt (rl-zoo3's layout) or <run>/command.txt
+    # (older runs); looked up before anything is copied, so a failure leaves dest as it was
+    commands = [p for p in (run / env_id / "command.txt", run / "command.txt") if p.is_file()]
+    if not commands:
+        raise SystemExit(f"error: run {run} has no {env_id}/command.txt or command.txt")
+    command = commands[0].read_text().strip()
     dest = Path(args.dest)
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, dest / f"{env_id}.zip")
@@ -114,9 +120,8 @@ def main(argv: list[str] | None = None) -> dict:
         "env": env_id,
         "which": args.which,
         # older runs recorded the interpreter's full path; the command is the same with `python`
-        "command": re.sub(
-            r"^\S*/python[0-9.]*\s", "python ", (run / "command.txt").read_text().strip()
-        ),
+        "command": re.sub(r"^\S*/python[0-9.]*\s", "python ", command),
+        "demonstrations": bool(summary.get("behaviour_cloning")),
         "seed": summary["seed"],
         "num_timesteps": summary["num_timesteps"],
         "model_timesteps": model_steps,

@@ -137,6 +137,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             + ["--data", str(out / f"{args.algo}_learning_curves.json")]
             + ["--title", f"{args.algo.upper()} from scratch ({summary['machine']})"]
         )
+    print(table(summary))
     for env_id, agg in summary["envs"].items():
         print(
             f"{env_id}: held-out success {100 * agg['success_mean']:.1f}% mean over "
@@ -151,6 +152,33 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             )
         )
     return summary
+
+
+def table(summary: dict[str, Any]) -> str:
+    """The runs as a Markdown table (what the README quotes)."""
+
+    def ev(e: dict[str, Any] | None) -> str:
+        if e is None:
+            return "-"
+        t = e.get("time_to_goal_s")
+        t_text = "-" if t is None or t != t else f"{t:.1f} s"
+        return (
+            f"{100 * e['success_rate']:.0f}% (+/- {100 * e['success_rate_ci95']:.0f}), "
+            f"{100 * e['collision_rate']:.0f}% collisions, {t_text} to the goal"
+        )
+
+    lines = [
+        "| env | seed | timesteps | wall time | timesteps/s | final model, held-out | "
+        "best model, held-out |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in summary["runs"]:
+        lines.append(
+            f"| {r['env']} | {r['seed']} | {r['num_timesteps']:,} | "
+            f"{r['wall_time_s'] / 60:.1f} min | {r['timesteps_per_s']:,.0f} | "
+            f"{ev(r['evaluation_summary'])} | {ev(r.get('best_evaluation_summary'))} |"
+        )
+    return "\n".join(lines)
 
 
 def _aggregate(summary: dict[str, Any]) -> None:
