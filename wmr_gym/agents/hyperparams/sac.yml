@@ -46,14 +46,15 @@ WMRPointToPoseGoal-v1:
 # what PPO's runs taught (ppo.yml): point to pose sees only its goal-relative fields
 # (wmr_gym.sb3.ObservationFields), wall following discounts with gamma 0.995. Exploration is
 # gSDE (use_sde) starting at std 0.2 (log_std_init -1.6), as PPO's: SAC's default unit std
-# explores at +/-30 N m. Sized for a ~15-minute budget on 2 CPU cores: 16 robots per vector step,
-# 1 gradient step per vector step (16 env steps), 128x128 networks. Results: agents/README.md.
+# explores at +/-30 N m. 16 robots per vector step, 1 gradient step per vector step (16 env
+# steps), 128x128 networks: ~1,000 timesteps/s on 2 cores here, 400k timesteps in ~6-7 min.
+# Results (one seed each): agents/README.md, "SAC from scratch".
 WMRPointToPose-v1:
   n_envs: 16
-  n_timesteps: !!float 8e5
+  n_timesteps: !!float 4e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
-  buffer_size: 800000
+  buffer_size: 400000
   batch_size: 256
   learning_rate: !!float 3e-4
   gamma: 0.995
@@ -72,10 +73,10 @@ WMRPointToPose-v1:
 
 WMRWallFollow-v1:
   n_envs: 16
-  n_timesteps: !!float 8e5
+  n_timesteps: !!float 4e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
-  buffer_size: 800000
+  buffer_size: 400000
   batch_size: 256
   learning_rate: !!float 3e-4
   gamma: 0.995
