@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from wmr_gym.agents import train_rllib
-from wmr_gym.agents.common import load_hyperparams
+from wmr_gym.agents.common import load_hyperparams, parse_literal
 
 SMALL = ["--train-batch-size", "256", "--minibatch-size", "128", "--num-epochs", "1"]
 
@@ -23,13 +23,18 @@ def test_hyperparams_translate_from_the_sb3_entry():
     assert hp["train_batch_size_per_learner"] == raw["n_steps"] * raw["n_envs"]
     assert hp["minibatch_size"] == raw["batch_size"]
     assert hp["gamma"] == raw["gamma"] and hp["lambda_"] == raw["gae_lambda"]
-    assert hp["fcnet_hiddens"] == [64, 64] and hp["log_std_init"] == -2.3
+    kwargs = parse_literal(raw["policy_kwargs"])
+    assert hp["fcnet_hiddens"] == [64, 64] and hp["log_std_init"] == kwargs["log_std_init"]
     assert hp["norm_obs"] is True
+    # rl-zoo3's linear schedule: RLlib gets its initial rate, and the script says so
+    assert raw["learning_rate"] == "lin_3e-4" and hp["lr"] == 3e-4 and hp["lr_schedule_dropped"]
+    p2p = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRPointToPose-v1"))
+    assert p2p["policy_kwargs_dropped"] == ["features_extractor_class", "features_extractor_kwargs"]
 
 
 def test_hyperparams_rllib_cannot_take_are_named():
     with pytest.raises(ValueError, match="learning_rate"):
-        train_rllib.translate_hyperparams({"learning_rate": "lin_3e-4"})
+        train_rllib.translate_hyperparams({"learning_rate": "cos_3e-4"})
     with pytest.raises(ValueError, match="net_arch"):
         train_rllib.translate_hyperparams(
             {"policy_kwargs": "dict(net_arch=dict(pi=[64], vf=[128]))"}

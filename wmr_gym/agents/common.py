@@ -69,8 +69,7 @@ def _wmr_gym_class(node: ast.Attribute) -> Any:
         or not isinstance(module, str)
         or not (module == "wmr_gym" or module.startswith("wmr_gym."))
         or not any(
-            kw.arg == "fromlist" and node.attr in ast.literal_eval(kw.value)
-            for kw in call.keywords
+            kw.arg == "fromlist" and node.attr in ast.literal_eval(kw.value) for kw in call.keywords
         )
     ):
         raise ValueError(

@@ -23,7 +23,8 @@ environment.
 Hyperparameters come from ``wmr_gym/agents/hyperparams/ppo.yml`` (the SB3 entry of the env, one source
 of truth) translated to RLlib's names: ``n_steps * n_envs`` samples per iteration
 (``train_batch_size_per_learner``), ``batch_size`` (minibatch), ``n_epochs``, ``gamma``,
-``gae_lambda``, ``learning_rate``, ``clip_range``, ``ent_coef``, ``vf_coef``, ``max_grad_norm``
+``gae_lambda``, ``learning_rate`` (a ``lin_<rate>`` schedule runs at its initial rate, with a
+note), ``clip_range``, ``ent_coef``, ``vf_coef``, ``max_grad_norm``
 (global norm), ``net_arch`` (separate policy and value MLPs of that size, tanh) and
 ``log_std_init`` (a state-independent log std, as SB3's). ``norm_obs`` becomes RLlib's
 ``MeanStdFilter`` (running mean / std of the observations, merged across env runners);
@@ -97,6 +98,18 @@ def _number(hp: dict[str, Any], key: str, default: float | None = None) -> float
     return float(value)
 
 
+def _learning_rate(hp: dict[str, Any]) -> float:
+    """The rate, or the initial rate of rl-zoo3's ``lin_<rate>`` (RLlib runs it constant; the
+    script says so)."""
+    value = hp.get("learning_rate", 3e-4)
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            return _number({"learning_rate": float(value[4:])}, "learning_rate")
+        except ValueError:
+            pass
+    return _number(hp, "learning_rate", 3e-4)
+
+
 def translate_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
     """The SB3 PPO entry ``hp`` (``ppo.yml``) in RLlib's terms (see the module docstring).
     Raises ValueError naming a key whose value RLlib cannot take (a schedule, two net sizes)."""
@@ -120,7 +133,9 @@ def translate_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
         "num_epochs": int(hp.get("n_epochs", 10)),
         "gamma": _number(hp, "gamma", 0.99),
         "lambda_": _number(hp, "gae_lambda", 0.95),
-        "lr": _number(hp, "learning_rate", 3e-4),
+        "lr": _learning_rate(hp),
+        "lr_schedule_dropped": isinstance(hp.get("learning_rate"), str),
+        "policy_kwargs_dropped": sorted(set(policy_kwargs) - {"net_arch", "log_std_init"}),
         "clip_param": _number(hp, "clip_range", 0.2),
         "entropy_coeff": _number(hp, "ent_coef", 0.0),
         "vf_loss_coeff": _number(hp, "vf_coef", 0.5),
@@ -393,6 +408,17 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         print(f"note: ppo.yml keys with no RLlib translation, ignored: {', '.join(ignored)}")
     if hp["norm_reward"]:
         print("note: norm_reward has no RLlib counterpart; rewards are not normalised")
+    if hp.pop("lr_schedule_dropped"):
+        print(
+            f"note: learning_rate {raw['learning_rate']!r} is a schedule; RLlib runs its "
+            f"initial rate {hp['lr']} constant"
+        )
+    dropped = hp.pop("policy_kwargs_dropped")
+    if dropped:
+        print(
+            f"note: policy_kwargs {', '.join(dropped)} are SB3's (e.g. ObservationFields); "
+            "RLlib's default module ignores them and sees the whole observation"
+        )
     for key, flag in (
         ("train_batch_size_per_learner", args.train_batch_size),
         ("minibatch_size", args.minibatch_size),
