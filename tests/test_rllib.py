@@ -23,7 +23,7 @@ def test_hyperparams_translate_from_the_sb3_entry():
     assert hp["train_batch_size_per_learner"] == raw["n_steps"] * raw["n_envs"]
     assert hp["minibatch_size"] == raw["batch_size"]
     assert hp["gamma"] == raw["gamma"] and hp["lambda_"] == raw["gae_lambda"]
-    kwargs = parse_literal(raw["policy_kwargs"])
+    kwargs = parse_literal(raw["policy_kwargs"], classes=False)
     assert hp["fcnet_hiddens"] == [64, 64] and hp["log_std_init"] == kwargs["log_std_init"]
     assert hp["norm_obs"] is True
     # rl-zoo3's linear schedule: RLlib gets its initial rate, and the script says so
@@ -110,7 +110,9 @@ def test_env_runners_are_actors_on_the_native_vector_env_and_ppo_learns(local_ra
     actors and changes the policy's weights."""
     from ray.rllib.core import DEFAULT_MODULE_ID
 
-    hp = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRPointToPose-v1"))
+    raw = load_hyperparams("ppo", "WMRPointToPose-v1")
+    want_log_std = parse_literal(raw["policy_kwargs"], classes=False)["log_std_init"]
+    hp = train_rllib.translate_hyperparams(raw)
     hp.update(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
     algo = train_rllib.build_config(
         "WMRPointToPose-v1", hp, num_env_runners=2, num_envs_per_env_runner=3, seed=1
@@ -126,7 +128,7 @@ def test_env_runners_are_actors_on_the_native_vector_env_and_ppo_learns(local_ra
         assert len({pid for pid, *_ in seen}) == 2 and os.getpid() not in {s[0] for s in seen}
         for _, cls, n, log_std in seen:
             assert cls == "WMRPointToPoseVectorEnv" and n == 3
-            np.testing.assert_allclose(log_std, -2.3, rtol=1e-6)
+            np.testing.assert_allclose(log_std, want_log_std, rtol=1e-6)
 
         def weights():
             module = algo.learner_group._learner.module[DEFAULT_MODULE_ID]

@@ -35,8 +35,10 @@ def load_hyperparams(
     return dict(table[env_id])
 
 
-def parse_literal(value: Any) -> Any:
-    """rl-zoo3 writes dicts as strings ("dict(a=1)" or "{'a': 1}"); turn them into objects."""
+def parse_literal(value: Any, classes: bool = True) -> Any:
+    """rl-zoo3 writes dicts as strings ("dict(a=1)" or "{'a': 1}"); turn them into objects.
+    A wmr_gym class named in them (:func:`_wmr_gym_class`) is imported, or with
+    ``classes=False`` left as its dotted name (for readers without its dependencies)."""
     if not isinstance(value, str):
         return value
     text = value.strip()
@@ -45,19 +47,19 @@ def parse_literal(value: Any) -> Any:
         call = tree.body
         if not isinstance(call, ast.Call):
             raise ValueError(f"cannot parse {value!r}")
-        return {kw.arg: _literal(kw.value) for kw in call.keywords}
+        return {kw.arg: _literal(kw.value, classes) for kw in call.keywords}
     return ast.literal_eval(text)
 
 
-def _literal(node: ast.AST) -> Any:
+def _literal(node: ast.AST, classes: bool = True) -> Any:
     if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "dict":
-        return {kw.arg: _literal(kw.value) for kw in node.keywords}
+        return {kw.arg: _literal(kw.value, classes) for kw in node.keywords}
     if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Call):
-        return _wmr_gym_class(node)
+        return _wmr_gym_class(node, classes)
     return ast.literal_eval(node)
 
 
-def _wmr_gym_class(node: ast.Attribute) -> Any:
+def _wmr_gym_class(node: ast.Attribute, resolve: bool = True) -> Any:
     """``__import__('wmr_gym.sb3', fromlist=['X']).X``: a class of wmr_gym's, named the one way
     that rl-zoo3's ``eval`` of the same string also understands (it imports nothing of ours).
     Only wmr_gym modules are imported; nothing is evaluated."""
@@ -76,6 +78,8 @@ def _wmr_gym_class(node: ast.Attribute) -> Any:
             f"only wmr_gym classes may be named, as __import__('wmr_gym.<module>', "
             f"fromlist=['<Name>']).<Name>; got {ast.unparse(node)!r}"
         )
+    if not resolve:
+        return f"{module}.{node.attr}"
     import importlib
 
     try:

@@ -113,7 +113,8 @@ def _learning_rate(hp: dict[str, Any]) -> float:
 def translate_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
     """The SB3 PPO entry ``hp`` (``ppo.yml``) in RLlib's terms (see the module docstring).
     Raises ValueError naming a key whose value RLlib cannot take (a schedule, two net sizes)."""
-    policy_kwargs = parse_literal(hp.get("policy_kwargs", {})) or {}
+    # SB3's classes (ObservationFields) by name only: the Ray venv has no SB3
+    policy_kwargs = parse_literal(hp.get("policy_kwargs", {}), classes=False) or {}
     arch = policy_kwargs.get("net_arch", [64, 64])
     if isinstance(arch, dict):
         pi, vf = list(arch.get("pi", [64, 64])), list(arch.get("vf", [64, 64]))
