@@ -74,9 +74,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     summary_path = out / f"{args.algo}_summary.json"
     summary: dict[str, Any] = {"algo": args.algo, "machine": machine(), "runs": [], "envs": {}}
-    if summary_path.is_file() and not args.force:
+    if summary_path.is_file():  # runs of other envs and seeds stay in it
         summary = json.loads(summary_path.read_text())
-    done = {(r["env"], r["seed"]) for r in summary["runs"]}
+    done = set() if args.force else {(r["env"], r["seed"]) for r in summary["runs"]}
     for env_id in args.env:
         for seed in args.seeds:
             if (env_id, seed) in done:
@@ -128,7 +128,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 }
             ]
             _aggregate(summary)
-            summary_path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+            partial = summary_path.with_suffix(".json.partial")  # written whole, then renamed
+            partial.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+            partial.replace(summary_path)
     runs = [f"{r['run_dir']}={r['env']}" for r in summary["runs"] if Path(r["run_dir"]).is_dir()]
     if runs:
         plot_curves(
