@@ -1,5 +1,5 @@
 import sys, numpy as np
-sys.path.insert(0, "/work/exp")
+sys.path.insert(0, __import__("os").path.dirname(__import__("os").path.abspath(__file__)))  # was /work/exp when run
 import wmr_gym
 from wmr_gym.sb3 import make_sb3_vec_env
 from stable_baselines3 import PPO

@@ -1,5 +1,5 @@
 import sys, numpy as np, gymnasium as gym
-sys.path.insert(0, "/work/exp")
+sys.path.insert(0, __import__("os").path.dirname(__import__("os").path.abspath(__file__)))  # was /work/exp when run
 import wmr_gym, exp_extract
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize

@@ -1,7 +1,7 @@
 """Scratch PPO experiment harness (not part of the repo)."""
 import argparse, json, sys, time, importlib
 import numpy as np, torch, gymnasium as gym
-sys.path.insert(0, "/work/exp")
+sys.path.insert(0, __import__("os").path.dirname(__import__("os").path.abspath(__file__)))  # was /work/exp when run
 import wmr_gym
 from wmr_gym.sb3 import make_sb3_vec_env, EnvMetricsCallback
 from stable_baselines3 import PPO
