@@ -59,6 +59,19 @@ def _literal(node: ast.AST, classes: bool = True) -> Any:
     return ast.literal_eval(node)
 
 
+def class_text(cls: type) -> str:
+    """``cls`` named as the hyperparameter files name a class (read by :func:`_wmr_gym_class`,
+    and by rl-zoo3's ``eval``)."""
+    return f"__import__({cls.__module__!r}, fromlist=[{cls.__name__!r}]).{cls.__name__}"
+
+
+def machine() -> str:
+    """This machine as the run records name it, e.g. ``x86_64 Linux, 2 cores``."""
+    import platform
+
+    return f"{platform.machine()} {platform.system()}, {os.cpu_count()} cores"
+
+
 def _wmr_gym_class(node: ast.Attribute, resolve: bool = True) -> Any:
     """``__import__('wmr_gym.sb3', fromlist=['X']).X``: a class of wmr_gym's, named the one way
     that rl-zoo3's ``eval`` of the same string also understands (it imports nothing of ours).

@@ -14,13 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import re
 import shutil
 from pathlib import Path
 
-from .common import PRETRAINED_DIR, int_at_least
+from .common import PRETRAINED_DIR, int_at_least, machine
 from .evaluate import main as evaluate_main
 from .normalization import StatisticsError, describe_candidates, find_stats, load_stats, save_npz
 
@@ -128,7 +126,7 @@ def main(argv: list[str] | None = None) -> dict:
         "wall_time_s": summary["wall_time_s"],
         "timesteps_per_s": summary["timesteps_per_s"],
         "n_envs": summary["n_envs"],
-        "machine": f"{platform.machine()} {platform.system()}, {os.cpu_count()} cores",
+        "machine": machine(),
         "eval_seed": args.seed,
         "evaluation": {k: v for k, v in ev.items() if not isinstance(v, (list, dict))},
     }

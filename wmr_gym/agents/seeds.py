@@ -27,13 +27,11 @@ import platform
 from pathlib import Path
 from typing import Any
 
-from .common import check_output_dir, check_wmr_env, fail, int_at_least
+from .common import check_output_dir, check_wmr_env, fail, int_at_least, machine
 
 
-def machine() -> str:
-    import os
-
-    return f"{platform.machine()} {platform.system()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+def _machine() -> str:
+    return f"{machine()}, Python {platform.python_version()}"
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -73,7 +71,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     summary_path = out / f"{args.algo}_summary.json"
-    summary: dict[str, Any] = {"algo": args.algo, "machine": machine(), "runs": [], "envs": {}}
+    summary: dict[str, Any] = {"algo": args.algo, "machine": _machine(), "runs": [], "envs": {}}
     if summary_path.is_file():  # runs of other envs and seeds stay in it
         summary = json.loads(summary_path.read_text())
     done = set() if args.force else {(r["env"], r["seed"]) for r in summary["runs"]}

@@ -66,6 +66,7 @@ from .common import (
     check_env_kwargs,
     check_output_dir,
     check_wmr_env,
+    class_text,
     env_kwargs_of,
     fail,
     finite_at_least,
@@ -922,7 +923,7 @@ def _plain(value: Any) -> Any:
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
     if isinstance(value, type):  # as the hyperparameter files name a class (common._literal)
-        return f"__import__({value.__module__!r}, fromlist=[{value.__name__!r}]).{value.__name__}"
+        return class_text(value)
     return str(value)
 
 

@@ -104,10 +104,10 @@ def _learning_rate(hp: dict[str, Any]) -> float:
     value = hp.get("learning_rate", 3e-4)
     if isinstance(value, str) and value.startswith("lin_"):
         try:
-            return _number({"learning_rate": float(value[4:])}, "learning_rate")
+            value = float(value[4:])
         except ValueError:
-            pass
-    return _number(hp, "learning_rate", 3e-4)
+            pass  # _number names the text
+    return _number({"learning_rate": value}, "learning_rate")
 
 
 def translate_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
