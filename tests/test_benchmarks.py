@@ -113,6 +113,24 @@ def test_thesis_benchmark_writes_table_figures_and_json(tmp_path):
             assert abs(row["final_heading_error_deg"]) < 1.0
 
 
+def test_thesis_wall_follow_runs_its_steps_whatever_timelimit_reports(monkeypatch):
+    # rl-zoo3 replaces gymnasium's TimeLimit on import with one that reports truncated=False once
+    # the episode is done (terminated); the wall-following run steps on past its success, so it
+    # must count its own steps. (Reading `truncated`, it ran on to a collision, or for ever.)
+    import gymnasium
+
+    class NeverTruncates(gymnasium.wrappers.TimeLimit):
+        def step(self, action):
+            obs, reward, terminated, _, info = self.env.step(action)
+            self._elapsed_steps += 1
+            return obs, reward, terminated, False, info
+
+    monkeypatch.setattr(gymnasium.wrappers, "TimeLimit", NeverTruncates)  # what gym.make uses
+    rec, trace = thesis.run_wall_follow("thesis_1", 0.0, n_steps=300)
+    assert len(trace["d"]) == 300 and not rec["collision"]
+    assert abs(rec["final_distance_error_m"]) < 0.02 and abs(rec["final_heading_error_deg"]) < 2
+
+
 def test_step_rate_script_reports_ratio_to_cartpole(tmp_path, capsys):
     argv = ["--steps", "50", "--rounds", "1", "--vector-n", "1", "3", "--vector-steps", "5"]
     out = step_rate.main([*argv, "--json", str(tmp_path / "s.json")])

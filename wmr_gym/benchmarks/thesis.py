@@ -29,6 +29,7 @@ import numpy as np
 
 import wmr_gym  # noqa: F401
 from wmr_gym.controllers import ThesisPointToPose, ThesisWallFollow, TimeOptimalPointToPose
+from wmr_gym.envs.core import DEFAULT_CONTROL_DT
 from wmr_gym.params import THESIS_PARAMS
 from wmr_gym.trajectories import (
     peak_torque,
@@ -159,19 +160,26 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
     }
 
 
-def run_wall_follow(case: str, noise: float):
-    env = gym.make("WMRWallFollow-v1", sensor_noise=noise, max_episode_steps=800)
+WALL_FOLLOW_STEPS = 800  # at the default control rate (DEFAULT_CONTROL_DT), 40 s
+
+
+def run_wall_follow(case: str, noise: float, n_steps: int = WALL_FOLLOW_STEPS):
+    env = gym.make("WMRWallFollow-v1", sensor_noise=noise, max_episode_steps=n_steps)
     ctrl = ThesisWallFollow.from_env(env)
     obs, info = env.reset(seed=0, options={"case": case})
     state, d, h, poses = None, [], [], [info["pose"]]
-    while True:
+    # Run on past the goal (success terminates the episode; the env keeps stepping) to show
+    # convergence, for exactly n_steps: counted here, not read from `truncated`, because after
+    # `terminated` a TimeLimit need not report it (rl-zoo3's patched TimeLimit, installed on
+    # import of rl_zoo3, reports truncated=False once the episode is done).
+    for _ in range(n_steps):
         a, state = ctrl.predict(obs, state)
-        obs, _, term, trunc, info = env.step(a)
+        obs, _, _, _, info = env.step(a)
         d.append(info["distance_error_m"])
         h.append(math.degrees(info["heading_error_rad"]))
         poses.append(info["pose"])
-        if trunc or info["collision"]:
-            break  # run on past the goal (success ends nothing here) to show convergence
+        if info["collision"]:
+            break
     dt = env.unwrapped.control_dt
     d, h = np.array(d), np.array(h)
     inside = (np.abs(d) < 0.05) & (np.abs(h) < 2.0)
@@ -528,7 +536,8 @@ def render_markdown(p2p, fast, wf, arithmetic, figs, machine, elapsed, hypothesi
         "",
         "The thesis reports that distance and heading errors go to zero in both cases; "
         "ours do too (case 2 starts facing away from the wall, so the controller first turns "
-        "to find it). Runs last 40 s (800 steps).",
+        f"to find it). Runs last {WALL_FOLLOW_STEPS * DEFAULT_CONTROL_DT:.0f} s "
+        f"({WALL_FOLLOW_STEPS} steps).",
         "",
     ]
     for f in figs:
