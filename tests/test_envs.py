@@ -257,10 +257,13 @@ def test_wall_follow_random_starts_never_touch_a_wall():
     venv.close()
 
 
-@pytest.mark.parametrize("name", ["WMRWallFollow", "WMRPointToPose", "WMRPointToPoseGoal"])
-def test_v0_ids_point_to_v1(name):
+@pytest.mark.parametrize(
+    "name, latest",
+    [("WMRWallFollow", "v1"), ("WMRPointToPose", "v2"), ("WMRPointToPoseGoal", "v1")],
+)
+def test_v0_ids_point_to_the_latest_version(name, latest):
     """v1 changed the dynamics and observation bounds: asking for v0 is Gymnasium's error
-    naming the new version, not a silently different env."""
-    with pytest.raises(gym.error.DeprecatedEnv, match=f"{name}-v1"):
+    naming the latest version, not a silently different env."""
+    with pytest.raises(gym.error.DeprecatedEnv, match=f"{name}-{latest}"):
         with pytest.warns(DeprecationWarning):
             gym.make(f"{name}-v0")

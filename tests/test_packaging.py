@@ -96,7 +96,7 @@ def test_the_cli_modules_are_the_packaged_ones():
 def test_pretrained_files_are_found_and_an_unknown_id_is_named():
     from wmr_gym import pretrained
 
-    assert pretrained.available() == ["WMRPointToPose-v1", "WMRWallFollow-v1"]
+    assert pretrained.available() == ["WMRPointToPose-v1", "WMRPointToPose-v2", "WMRWallFollow-v1"]
     path = pretrained.pretrained_path("WMRWallFollow-v1")
     assert path.is_file() and path.parent == Path(wmr_gym.__file__).resolve().parent / "pretrained"
     with pytest.raises(ValueError, match="env_id='CartPole-v1'.*WMRPointToPose-v1"):

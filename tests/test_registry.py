@@ -23,7 +23,7 @@ def _groups(text):
 
 def test_pprint_registry_lists_every_id_under_the_package():
     groups = _groups(gym.pprint_registry(disable_print=True))
-    ours = [*wmr_gym.ENV_IDS, *wmr_gym.GOAL_ENV_IDS]
+    ours = [*wmr_gym.ENV_IDS, *wmr_gym.GOAL_ENV_IDS, *wmr_gym.SUPERSEDED_ENV_IDS]
     assert sorted(groups["wmr_gym"]) == sorted(ours)
     for name, ids in groups.items():
         if name != "wmr_gym":

@@ -1,6 +1,7 @@
 """wmr_gym: Gymnasium environments of a torque-limited 4-wheel, 2-DOF wheeled mobile robot.
 
-``import wmr_gym`` registers ``WMRWallFollow-v1``, ``WMRPointToPose-v1`` and the goal-conditioned
+``import wmr_gym`` registers ``WMRWallFollow-v1``, ``WMRPointToPose-v2`` (and its predecessor
+``WMRPointToPose-v1``, kept for the runs made on it) and the goal-conditioned
 ``WMRPointToPoseGoal-v1`` (``Dict`` observations, ``compute_reward``) with string entry points,
 for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
 (N robots in one native vector env); nothing heavy (pymunk, pygame) is imported until an env is
@@ -16,17 +17,21 @@ from gymnasium.envs.registration import register, registry
 
 from .params import THESIS_PARAMS, RobotParams
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 __all__ = [
     "RobotParams",
     "THESIS_PARAMS",
     "ENV_IDS",
     "GOAL_ENV_IDS",
+    "SUPERSEDED_ENV_IDS",
     "register_task",
     "__version__",
 ]
 
-ENV_IDS = ("WMRWallFollow-v1", "WMRPointToPose-v1")
+ENV_IDS = ("WMRWallFollow-v1", "WMRPointToPose-v2")
+#: Registered ids that a newer version supersedes (``gym.make`` warns; kept for the runs and
+#: policies made on them).
+SUPERSEDED_ENV_IDS = ("WMRPointToPose-v1",)
 #: Goal-conditioned ids (``Dict`` observations, ``compute_reward``; not in ``ENV_IDS``, whose
 #: flat observations the controllers and benchmarks read).
 GOAL_ENV_IDS = ("WMRPointToPoseGoal-v1",)
@@ -61,13 +66,21 @@ def register_task(
     )
 
 
-for _id, _name in (("WMRWallFollow-v1", "WallFollow"), ("WMRPointToPose-v1", "PointToPose")):
+#: the registered ids of the flat tasks, with the default options that make each version (the
+#: version history is in each env's docstring and in the README)
+_FLAT_IDS: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("WMRWallFollow-v1", "WallFollow", {}),
+    ("WMRPointToPose-v1", "PointToPose", {"skid_weight": 0.0}),  # no skid term
+    ("WMRPointToPose-v2", "PointToPose", {}),
+)
+for _id, _name, _kwargs in _FLAT_IDS:
     if _id not in registry:
         register(
             id=_id,
             entry_point=f"{ENTRY_POINTS}:WMR{_name}Env",
             vector_entry_point=f"{ENTRY_POINTS}:WMR{_name}VectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
+            kwargs=dict(_kwargs),
         )
 
 register_task(

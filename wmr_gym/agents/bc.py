@@ -20,6 +20,7 @@ import numpy as np
 EXPERTS = {
     "WMRWallFollow-v1": "ThesisWallFollow",
     "WMRPointToPose-v1": "PolarPointToPose",
+    "WMRPointToPose-v2": "PolarPointToPose",
 }
 
 

@@ -1,7 +1,7 @@
 """Compare controllers with the thesis's baseline on the same seeded episodes.
 
     python -m benchmarks.compare [--episodes 20] [--out results/compare] [--seed 0]
-        [--env WMRWallFollow-v1 --env WMRPointToPose-v1] [--controller SPEC ...]
+        [--env WMRWallFollow-v1 --env WMRPointToPose-v2] [--controller SPEC ...]
 
 (also ``wmr-gym benchmark ...``). Every controller runs on every env over the same suite of
 seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
@@ -395,7 +395,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
             if not fits or (misfits and args.envs):
                 ap.error(
                     f"--controller {spec!r} applies to point to pose only, not to "
-                    f"{', '.join(misfits)}; use --env WMRPointToPose-v1"
+                    f"{', '.join(misfits)}; use --env WMRPointToPose-v2"
                 )
             for e in misfits:
                 print(

@@ -1,4 +1,4 @@
-"""WMRPointToPose-v1: drive to a goal pose and stop there."""
+"""WMRPointToPose-v2: drive to a goal pose and stop there."""
 
 from __future__ import annotations
 
@@ -39,6 +39,10 @@ class WMRPointToPoseEnv(WMREnv):
       (units: m, m/rad, m per m/s); it cannot change which policy is optimal;
     * ``torque``: ``-mean(action^2) * control_dt`` (weight 0.05);
     * ``time``: ``-0.1 * control_dt``;
+    * ``skid``: ``-skid_weight * control_dt`` on every step in which the robot skids sideways
+      (``info["skidding"]``; ``skid_weight`` 5 per second, -v1: 0): a skid moves the robot
+      where its encoders cannot see, so its dead reckoning and then its stop go wrong; the task
+      bound (the benchmark) is a plan within the tyres' grip, so the fastest run needs none;
     * ``collision``: -10 on touching a wall (ends the episode);
     * ``success``: +10 on success (ends the episode).
 
@@ -52,10 +56,14 @@ class WMRPointToPoseEnv(WMREnv):
     collision. Truncated by ``max_episode_steps`` (default 600 steps, 30 s).
 
     ## Arguments
-    ``position_tolerance_m``, ``heading_tolerance_deg``, plus the options of
-    :mod:`wmr_gym.envs.base`.
+    ``position_tolerance_m``, ``heading_tolerance_deg``, ``skid_weight`` (reward per second
+    of skid, >= 0), plus the options of :mod:`wmr_gym.envs.base`.
 
     ## Version History
+    * v2 (package 0.4.0): reward term ``skid`` (-5 per second of lateral skid). PPO from scratch
+      on -v1 peaked at 92-96% success and lost 5-25 points after, its failures mostly skids that
+      corrupted dead reckoning; observation, dynamics, episodes and success unchanged (a -v1
+      policy runs on -v2 as it did).
     * v1 (package 0.3.0): wall contacts resolved at the end of every physics step (a robot never
       ends one deeper than 5 mm in a wall; Chipmunk's bias velocity and warm-started impulses
       off); second-order integration (midpoint velocities, trapezoidal poses); a skidding

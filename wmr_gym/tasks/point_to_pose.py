@@ -22,7 +22,7 @@ from .base import (
 if TYPE_CHECKING:
     from ..envs.core import Sim
 
-__all__ = ["PointToPoseTask", "THESIS_CASES", "ARENA_HALF_SIZE_M"]
+__all__ = ["PointToPoseTask", "THESIS_CASES", "ARENA_HALF_SIZE_M", "SKID_WEIGHT"]
 
 #: The thesis's point-to-pose cases (SPEC 7).
 THESIS_CASES: dict[str, dict[str, Any]] = {
@@ -35,6 +35,9 @@ THESIS_CASES: dict[str, dict[str, Any]] = {
 }
 
 ARENA_HALF_SIZE_M = 15.0
+#: reward per second of lateral skid (the -v2 default of option ``skid_weight``; -v1 has 0): a
+#: skid moves the robot where its encoders cannot see, so dead reckoning goes wrong
+SKID_WEIGHT = 5.0
 
 
 def wrap_angle(a):
@@ -71,6 +74,7 @@ class PointToPoseTask(Task):
         "approach": 1.0,
         "torque": 0.05,
         "time": 0.1,
+        "skid": SKID_WEIGHT,  # -v2 (option skid_weight; -v1: 0)
         "collision": 10.0,
         "success": 10.0,
     }
@@ -80,9 +84,16 @@ class PointToPoseTask(Task):
     scalar_ok = True
 
     def __init__(
-        self, n: int = 1, *, position_tolerance_m: float = 0.15, heading_tolerance_deg: float = 10.0
+        self,
+        n: int = 1,
+        *,
+        position_tolerance_m: float = 0.15,
+        heading_tolerance_deg: float = 10.0,
+        skid_weight: float = SKID_WEIGHT,
     ) -> None:
         super().__init__(n)
+        if "skid" in self.reward_weights:  # (the goal-conditioned task has its own rewards)
+            self.reward_weights["skid"] = finite_option("skid_weight", skid_weight, 0.0, 1e3)
         self.position_tolerance_m = finite_option(
             "position_tolerance_m", position_tolerance_m, 1e-3, 5.0
         )
@@ -196,6 +207,8 @@ class PointToPoseTask(Task):
             "approach": wt["approach"] * (phi - self.phi_prev[r]),
             "torque": -wt["torque"] * ((a0 * a0 + a1 * a1) / 2) * dt,
             "time": xp.full(self.n, -wt["time"] * dt),
+            # (+0.0 at weight 0: -v1's reward sums the same, bit for bit)
+            "skid": xp.where(plant.skidding[r], -wt["skid"] * dt, 0.0),
             "collision": xp.where(contact, -wt["collision"], 0.0),
             "success": xp.where(success, wt["success"], 0.0),
         }

@@ -11,6 +11,9 @@
 # * point to pose: clip_range 0.1 (0.2 reached its best sooner and lost more of it after);
 # * point to pose: the policy sees only the goal-relative fields (wmr_gym.sb3.ObservationFields),
 #   not the absolute pose estimate and goal (the classical controllers read those);
+# * point to pose: train on -v2, whose reward charges lateral skid (5 per second): on -v1 every
+#   setting peaked at 92-96% and lost 5-25 points after (skids corrupting dead reckoning);
+#   the same settings on -v2 did not (agents/README.md; the -v1 entry stays for its runs);
 # 128 envs x 64 steps per rollout (8192 samples, 4 minibatches of 2048, 10 epochs): sized for
 # the native vector env (agents.train --vec-env native, the default).
 WMRWallFollow-v1:
@@ -28,6 +31,27 @@ WMRWallFollow-v1:
   clip_range: 0.2
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  env_kwargs: {}
+
+WMRPointToPose-v2:
+  n_envs: 128
+  n_timesteps: !!float 3e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
+  n_steps: 64
+  batch_size: 2048
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  ent_coef: 0.0
+  clip_range: 0.1
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]),
+    features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
+    features_extractor_kwargs=dict(env_id='WMRPointToPose-v2', fields=['goal_x_robot',
+    'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
+    'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
 
 WMRPointToPose-v1:

@@ -1,0 +1,101 @@
+"""WMRPointToPose-v2: v1 plus a skid reward term, nothing else changed."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wmr_gym
+from wmr_gym.tasks.point_to_pose import SKID_WEIGHT
+
+
+def _hard_torques(n: int) -> np.ndarray:
+    """Full-torque bang-bang turns and reversals: skids (and not only gentle driving)."""
+    rng = np.random.default_rng(7)
+    seq = np.repeat(rng.choice([-1.0, 1.0], size=(n // 10 + 1, 2)), 10, axis=0)[:n]
+    return seq.astype(np.float32)
+
+
+def test_v2_is_v1_plus_the_skid_term():
+    assert "WMRPointToPose-v2" in wmr_gym.ENV_IDS
+    with pytest.warns(DeprecationWarning, match="WMRPointToPose-v1 is out of date"):
+        v1 = gym.make("WMRPointToPose-v1")
+    v2 = gym.make("WMRPointToPose-v2")
+    assert v1.unwrapped.task.reward_weights["skid"] == 0.0
+    assert v2.unwrapped.task.reward_weights["skid"] == SKID_WEIGHT == 5.0
+    dt = v2.unwrapped.control_dt
+    skids = steps = 0
+    for seed in (0, 1, 2):
+        o1, _ = v1.reset(seed=seed)
+        o2, _ = v2.reset(seed=seed)
+        for a in _hard_torques(300):
+            o1, r1, t1, u1, i1 = v1.step(a)
+            o2, r2, t2, u2, i2 = v2.step(a)
+            steps += 1
+            np.testing.assert_array_equal(o1, o2)  # same observation and dynamics
+            assert (t1, u1, i1["skidding"]) == (t2, u2, i2["skidding"])
+            expected = -5.0 * dt if i2["skidding"] else 0.0
+            assert i2["reward_terms"]["skid"] == expected
+            assert i1["reward_terms"]["skid"] == 0.0
+            skids += bool(i2["skidding"])
+            # every other term as on v1, and the reward their sum plus the skid term
+            for k, v in i1["reward_terms"].items():
+                if k != "skid":
+                    assert i2["reward_terms"][k] == v
+            assert r1 == pytest.approx(sum(v for k, v in i1["reward_terms"].items()), abs=1e-12)
+            assert r2 == pytest.approx(r1 + expected, abs=1e-12)
+            if t1 or u1:
+                break
+    assert 0.05 * steps < skids < steps  # the sequence skids, and not on every step
+
+
+def test_skid_weight_option_and_vector_env_agree():
+    env = gym.make("WMRPointToPose-v2", skid_weight=1.5)
+    assert env.unwrapped.task.reward_weights["skid"] == 1.5
+    venv = gym.make_vec(
+        "WMRPointToPose-v2", num_envs=3, vectorization_mode="vector_entry_point", skid_weight=1.5
+    )
+    venv.reset(seed=[10, 11, 12])
+    singles = [gym.make("WMRPointToPose-v2", skid_weight=1.5) for _ in range(3)]
+    for k, e in enumerate(singles):
+        e.reset(seed=10 + k)
+    seen = 0
+    for a in _hard_torques(60):
+        _, rv, tv, uv, iv = venv.step(np.tile(a, (3, 1)))
+        for k, e in enumerate(singles):
+            _, r, *_rest, info = e.step(a)
+            assert rv[k] == pytest.approx(r, abs=1e-9)
+            assert iv["reward_terms"]["skid"][k] == info["reward_terms"]["skid"]
+            seen += bool(info["skidding"])
+        if (tv | uv).any():
+            break
+    assert seen > 0
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), True, "5", 1e4])
+def test_skid_weight_bad_values_are_named(bad):
+    with pytest.raises(ValueError, match="skid_weight"):
+        gym.make("WMRPointToPose-v2", skid_weight=bad)
+
+
+def test_shipped_v2_policy_is_from_scratch_and_acts_as_recorded():
+    import json
+
+    from wmr_gym.evaluation import run_episode
+    from wmr_gym.pretrained import PRETRAINED_DIR, load_pretrained
+
+    rec = json.loads((PRETRAINED_DIR / "WMRPointToPose-v2.json").read_text())
+    # issue 10's record: no demonstrations, >= 95% over 100 seeds disjoint from training
+    # (training envs are seeded 0..n_envs-1, the evaluation callback 10000..), its wall time
+    assert rec["env"] == "WMRPointToPose-v2" and rec["demonstrations"] is False
+    assert "--bc-transitions" not in rec["command"] and "-i " not in rec["command"]
+    ev = rec["evaluation"]
+    assert ev["episodes"] == 100 and ev["success_rate"] >= 0.95
+    assert rec["eval_seed"] >= rec["n_envs"] and rec["eval_seed"] + 100 <= 10000
+    assert 0 < rec["wall_time_s"] < 15 * 60
+    # the shipped model and statistics act as recorded: the same 100 held-out seeds again
+    # (deterministic policy, seeded episodes: the same outcomes)
+    pol = load_pretrained("WMRPointToPose-v2")
+    env = gym.make("WMRPointToPose-v2")
+    seeds = range(rec["eval_seed"], rec["eval_seed"] + ev["episodes"])
+    wins = sum(run_episode(env, pol, s).success for s in seeds)
+    assert wins / ev["episodes"] == ev["success_rate"]
