@@ -23,7 +23,7 @@ def _train(tmp_path, *extra, timeout=300):
         "-m",
         "agents.train",
         "--env",
-        "WMRPointToPose-v1",
+        "WMRPointToPose-v2",
         "--n-envs",
         "2",
         "-n",
@@ -52,13 +52,13 @@ def trained(tmp_path_factory):
 
 def test_training_smoke_writes_a_complete_run(trained):
     tmp, proc = trained
-    run = tmp / "ppo" / "WMRPointToPose-v1_1"
+    run = tmp / "ppo" / "WMRPointToPose-v2_1"
     for f in (
-        "WMRPointToPose-v1/config.yml",  # rl-zoo3's layout: <run>/<env>/
-        "WMRPointToPose-v1/args.yml",
-        "WMRPointToPose-v1/command.txt",
-        "WMRPointToPose-v1.zip",
-        "WMRPointToPose-v1/vecnormalize.npz",
+        "WMRPointToPose-v2/config.yml",  # rl-zoo3's layout: <run>/<env>/
+        "WMRPointToPose-v2/args.yml",
+        "WMRPointToPose-v2/command.txt",
+        "WMRPointToPose-v2.zip",
+        "WMRPointToPose-v2/vecnormalize.npz",
         "best_model.zip",
         "best_model.vecnormalize.npz",
         "train_summary.json",
@@ -67,7 +67,7 @@ def test_training_smoke_writes_a_complete_run(trained):
     assert list((run / "checkpoints").glob("model_*_steps.zip"))
     assert list((run / "checkpoints").glob("model_vecnormalize_*_steps.npz"))
     # the one pickle is rl-zoo3's (it reads nothing else); our loader reads the npz beside it
-    assert list(run.rglob("*.pkl")) == [run / "WMRPointToPose-v1" / "vecnormalize.pkl"]
+    assert list(run.rglob("*.pkl")) == [run / "WMRPointToPose-v2" / "vecnormalize.pkl"]
     assert list((run / "tb").iterdir())  # TensorBoard logs
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["num_timesteps"] == 512 and summary["timesteps_per_s"] > 0
@@ -76,15 +76,15 @@ def test_training_smoke_writes_a_complete_run(trained):
 
 def test_save_load_round_trip_acts_like_the_model(trained):
     tmp, _ = trained
-    path = tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip"
-    pol = load_policy(path, env="WMRPointToPose-v1")
+    path = tmp / "ppo" / "WMRPointToPose-v2_1" / "WMRPointToPose-v2.zip"
+    pol = load_policy(path, env="WMRPointToPose-v2")
     assert pol.stats is not None and pol.stats.source.endswith("vecnormalize.npz")
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     obs, _ = env.reset(seed=0)
     # the npz statistics normalise exactly as SB3's VecNormalize does with them
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    vn = pol.stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v1")]))
+    vn = pol.stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v2")]))
     assert not np.allclose(vn.normalize_obs(obs), obs)  # it does change the observation
     np.testing.assert_array_equal(pol._normalize(obs), vn.normalize_obs(obs).astype(np.float32))
     # a whole episode: the loaded policy on the raw env acts, step for step, as SB3's own
@@ -107,16 +107,16 @@ def test_save_load_round_trip_acts_like_the_model(trained):
 
 def test_resume_continues_the_timestep_count(trained):
     tmp, _ = trained
-    model = tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip"
+    model = tmp / "ppo" / "WMRPointToPose-v2_1" / "WMRPointToPose-v2.zip"
     proc = _train(tmp, "-i", str(model))
     assert proc.returncode == 0, proc.stderr[-3000:]
-    summary = json.loads((tmp / "ppo" / "WMRPointToPose-v1_2" / "train_summary.json").read_text())
+    summary = json.loads((tmp / "ppo" / "WMRPointToPose-v2_2" / "train_summary.json").read_text())
     assert summary["num_timesteps"] == 1024
 
 
 def test_evaluate_cli_writes_json(trained, tmp_path):
     tmp, _ = trained
-    model = tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip"
+    model = tmp / "ppo" / "WMRPointToPose-v2_1" / "WMRPointToPose-v2.zip"
     out = tmp_path / "eval.json"
     proc = subprocess.run(
         [
@@ -125,7 +125,7 @@ def test_evaluate_cli_writes_json(trained, tmp_path):
             "agents.evaluate",
             str(model),
             "--env",
-            "WMRPointToPose-v1",
+            "WMRPointToPose-v2",
             "--episodes",
             "2",
             "--seed",
@@ -162,7 +162,7 @@ def test_missing_or_corrupt_model_is_a_clear_error(tmp_path):
     with pytest.raises(ModelLoadError, match="could not be loaded"):
         load_policy(fake)
     proc = subprocess.run(
-        [sys.executable, "-m", "agents.evaluate", str(bad), "--env", "WMRPointToPose-v1"],
+        [sys.executable, "-m", "agents.evaluate", str(bad), "--env", "WMRPointToPose-v2"],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -262,12 +262,12 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
         "n_epochs:2",
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    run = tmp_path / "ppo" / "WMRPointToPose-v1_1"
+    run = tmp_path / "ppo" / "WMRPointToPose-v2_1"
     bc = json.loads((run / "bc.json").read_text())
     assert bc["transitions"] == 600 and bc["mse"] < 0.05
     import yaml
 
-    cfg = yaml.safe_load((run / "WMRPointToPose-v1" / "config.yml").read_text())
+    cfg = yaml.safe_load((run / "WMRPointToPose-v2" / "config.yml").read_text())
     assert cfg["learning_rate"] == 1e-4 and cfg["n_epochs"] == 2
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["behaviour_cloning"]["transitions"] == 600
@@ -276,8 +276,8 @@ def test_behaviour_cloning_warm_start_and_hyperparameter_override(tmp_path):
     from wmr_gym.agents.bc import collect
     from wmr_gym.agents.normalization import load_npz
 
-    obs, _, _ = collect("WMRPointToPose-v1", 600, {}, noise=0.1, progress=False)
-    stats = load_npz(run / "WMRPointToPose-v1" / "vecnormalize.npz")
+    obs, _, _ = collect("WMRPointToPose-v2", 600, {}, noise=0.1, progress=False)
+    stats = load_npz(run / "WMRPointToPose-v2" / "vecnormalize.npz")
     np.testing.assert_allclose(stats.obs_mean, obs.mean(0), rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(stats.obs_var, obs.var(0) + 1e-8, rtol=1e-5, atol=1e-6)
     assert stats.obs_count == 600
@@ -292,9 +292,9 @@ def test_cloned_policy_imitates_the_demonstrator():
     from wmr_gym.agents.common import make_vec_env
 
     torch.set_num_threads(1)
-    obs, act, stats = collect("WMRPointToPose-v1", 3000, {}, noise=0.1)
+    obs, act, stats = collect("WMRPointToPose-v2", 3000, {}, noise=0.1)
     assert stats["success_rate_with_noise"] > 0.5 and obs.shape == (3000, 16)
-    venv = VecNormalize(make_vec_env("WMRPointToPose-v1", 1, 0, {}))
+    venv = VecNormalize(make_vec_env("WMRPointToPose-v2", 1, 0, {}))
     model = PPO("MlpPolicy", venv, seed=0, policy_kwargs={"log_std_init": -2.3})
     before = float(
         np.mean((model.predict(venv.normalize_obs(obs), deterministic=True)[0] - act) ** 2)
@@ -315,7 +315,7 @@ def _vecnormalize_pickle(stats, path):
     """Write ``stats`` as SB3 and rl-zoo3 do: a pickled VecNormalize."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    vn = stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v1")]))
+    vn = stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v2")]))
     path.parent.mkdir(parents=True, exist_ok=True)
     vn.save(str(path))
 
@@ -325,16 +325,16 @@ def test_statistics_found_in_rl_zoo3_and_sb3_layouts(tmp_path):
     <run>/<env>/vecnormalize.pkl; SB3 CheckpointCallback: <prefix>_vecnormalize_<n>_steps.pkl."""
     import shutil
 
-    src = _shipped("WMRPointToPose-v1")
-    shipped = load_policy(src, env="WMRPointToPose-v1")
-    obs = gym.make("WMRPointToPose-v1").reset(seed=5)[0]
+    src = _shipped("WMRPointToPose-v2")
+    shipped = load_policy(src, env="WMRPointToPose-v2")
+    obs = gym.make("WMRPointToPose-v2").reset(seed=5)[0]
     want = shipped.predict(obs)[0]
-    run = tmp_path / "ppo" / "WMRPointToPose-v1_1"
-    _vecnormalize_pickle(shipped.stats, run / "WMRPointToPose-v1" / "vecnormalize.pkl")
-    for name in ("WMRPointToPose-v1.zip", "best_model.zip", "rl_model_4000_steps.zip"):
+    run = tmp_path / "ppo" / "WMRPointToPose-v2_1"
+    _vecnormalize_pickle(shipped.stats, run / "WMRPointToPose-v2" / "vecnormalize.pkl")
+    for name in ("WMRPointToPose-v2.zip", "best_model.zip", "rl_model_4000_steps.zip"):
         shutil.copyfile(src, run / name)
-        pol = load_policy(run / name, env="WMRPointToPose-v1")
-        assert pol.stats.source == str(run / "WMRPointToPose-v1" / "vecnormalize.pkl"), name
+        pol = load_policy(run / name, env="WMRPointToPose-v2")
+        assert pol.stats.source == str(run / "WMRPointToPose-v2" / "vecnormalize.pkl"), name
         np.testing.assert_array_equal(pol.predict(obs)[0], want)
     # without the env id, the one <run>/*/vecnormalize.pkl is found for best_model.zip
     assert load_policy(run / "best_model.zip").stats.source.endswith("vecnormalize.pkl")
@@ -343,7 +343,7 @@ def test_statistics_found_in_rl_zoo3_and_sb3_layouts(tmp_path):
     shutil.copyfile(src, ckpt)
     _vecnormalize_pickle(shipped.stats, ckpt.parent / "rl_model_vecnormalize_500_steps.pkl")
     (ckpt.parent / "vec_normalize.pkl").write_bytes(b"must not be picked over the checkpoint's")
-    pol = load_policy(ckpt, env="WMRPointToPose-v1")
+    pol = load_policy(ckpt, env="WMRPointToPose-v2")
     assert pol.stats.source.endswith("rl_model_vecnormalize_500_steps.pkl")
     np.testing.assert_array_equal(pol.predict(obs)[0], want)
 
@@ -353,10 +353,10 @@ def test_statistics_of_another_shape_are_refused(tmp_path):
 
     from wmr_gym.agents.normalization import load_npz, save_npz
 
-    model = tmp_path / "WMRPointToPose-v1.zip"
-    shutil.copyfile(_shipped("WMRPointToPose-v1"), model)
+    model = tmp_path / "WMRPointToPose-v2.zip"
+    shutil.copyfile(_shipped("WMRPointToPose-v2"), model)
     wf = load_npz(ROOT / "wmr_gym" / "pretrained" / "WMRWallFollow-v1.vecnormalize.npz")
-    save_npz(wf, tmp_path / "WMRPointToPose-v1.vecnormalize.npz")
+    save_npz(wf, tmp_path / "WMRPointToPose-v2.vecnormalize.npz")
     with pytest.raises(ModelLoadError, match=r"shape \(11,\).*\(16,\)"):
         load_policy(model)
 
@@ -365,8 +365,8 @@ def test_shipped_point_to_pose_policy_needs_its_statistics():
     """The issue's silent failure: without its statistics the policy fails; with them it works."""
     from wmr_gym.evaluation import run_episode
 
-    path = _shipped("WMRPointToPose-v1")
-    env = gym.make("WMRPointToPose-v1")
+    path = _shipped("WMRPointToPose-v2")
+    env = gym.make("WMRPointToPose-v2")
     seeds = (1000, 1001, 1002)  # the shipped evaluation's seeds: 99% success there
     normal = load_policy(path, env=env)
     raw = load_policy(path, env=env, normalize=False)
@@ -383,24 +383,24 @@ def test_space_check_refuses_other_shapes_and_actions_and_warns_on_bounds_only()
 
     from wmr_gym.agents.policy import SpaceMismatchError, check_spaces
 
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     obs, act = env.observation_space, env.action_space
 
     def model(o, a):
         return SimpleNamespace(observation_space=o, action_space=a)
 
-    assert check_spaces(model(obs, act), env, "m.zip", "WMRPointToPose-v1") is None
+    assert check_spaces(model(obs, act), env, "m.zip", "WMRPointToPose-v2") is None
     wider = spaces.Box(obs.low * 2, obs.high * 2, dtype=obs.dtype)
-    warning = check_spaces(model(wider, act), env, "m.zip", "WMRPointToPose-v1")
+    warning = check_spaces(model(wider, act), env, "m.zip", "WMRPointToPose-v2")
     assert warning and "bounds" in warning and "m.zip" in warning
     other_act = spaces.Box(-2.0, 2.0, (2,), np.float32)
     with pytest.raises(SpaceMismatchError, match=r"action space Box\(shape=\(2,\).*high=2\)"):
-        check_spaces(model(obs, other_act), env, "m.zip", "WMRPointToPose-v1")
+        check_spaces(model(obs, other_act), env, "m.zip", "WMRPointToPose-v2")
     as_float64 = spaces.Box(
         obs.low.astype(np.float64), obs.high.astype(np.float64), dtype=np.float64
     )
     with pytest.raises(SpaceMismatchError, match="float64"):
-        check_spaces(model(as_float64, act), env, "m.zip", "WMRPointToPose-v1")
+        check_spaces(model(as_float64, act), env, "m.zip", "WMRPointToPose-v2")
 
 
 # --- SAC (+ HER on the goal-conditioned id) through agents.train ------------------------------
@@ -487,10 +487,10 @@ def test_sac_with_her_runs_on_the_goal_id_through_train(goal_run):
 
 
 def test_sac_on_a_flat_id_through_train(tmp_path):
-    summary = _train_sac(tmp_path, "WMRPointToPose-v1", "learning_starts:50")
+    summary = _train_sac(tmp_path, "WMRPointToPose-v2", "learning_starts:50")
     assert summary["num_timesteps"] == 300
-    pol = load_policy(Path(summary["model"]), env="WMRPointToPose-v1")
-    obs, _ = gym.make("WMRPointToPose-v1").reset(seed=0)
+    pol = load_policy(Path(summary["model"]), env="WMRPointToPose-v2")
+    obs, _ = gym.make("WMRPointToPose-v2").reset(seed=0)
     assert pol.predict(obs)[0].shape == (2,)
 
 
@@ -504,11 +504,11 @@ def test_sac_on_a_flat_id_through_train(tmp_path):
         ),
         (GOAL_ID, ["learning_starts:1000"], r"learning_starts must be >= .* = 1200.*got 1000"),
         (
-            "WMRPointToPose-v1",
+            "WMRPointToPose-v2",
             ["replay_buffer_class:HerReplayBuffer", "learning_starts:5000"],
             "HerReplayBuffer needs a goal-conditioned env",
         ),
-        ("WMRPointToPose-v1", ["policy:MultiInputPolicy"], "use MlpPolicy"),
+        ("WMRPointToPose-v2", ["policy:MultiInputPolicy"], "use MlpPolicy"),
         (GOAL_ID, ["tau:0"], r"tau must be a number in \(0, 1\], got 0"),
         (GOAL_ID, ["replay_buffer_kwargs:dict(n_sampled_goal=0)"], "n_sampled_goal is an integer"),
     ],
@@ -558,7 +558,7 @@ def test_dict_statistics_round_trip_and_normalise_as_vecnormalize(tmp_path):
     for k in stats.keys:
         np.testing.assert_array_equal(again.normalize_obs(raw)[k], sb3[k])
     with pytest.raises(StatisticsError, match="per key of a dict observation"):
-        stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v1")]))
+        stats.to_vecnormalize(DummyVecEnv([lambda: gym.make("WMRPointToPose-v2")]))
 
 
 def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
@@ -569,7 +569,7 @@ def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
     from wmr_gym.agents.policy import GoalPolicyOnFlatEnv, goal_counterpart
     from wmr_gym.tasks.point_to_pose_goal import PointToPoseGoalTask
 
-    flat, goal = gym.make("WMRPointToPose-v1"), gym.make(GOAL_ID)
+    flat, goal = gym.make("WMRPointToPose-v2"), gym.make(GOAL_ID)
     assert goal_counterpart(flat) == (GOAL_ID, PointToPoseGoalTask)
     assert goal_counterpart(goal) is None and goal_counterpart(gym.make("WMRWallFollow-v1")) is None
     inner = SimpleNamespace(stats=None, path="m.zip", model=None)
@@ -601,7 +601,7 @@ def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run,
     rows = compare(
         [
             "--env",
-            "WMRPointToPose-v1",
+            "WMRPointToPose-v2",
             "--controller",
             "baseline",
             "--controller",
@@ -734,15 +734,15 @@ def test_an_agents_train_run_replays_through_rl_zoo3_with_its_normalisation(trai
     from wmr_gym.agents.normalization import load_npz
 
     tmp, _ = trained
-    env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1")
+    env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v2")
     model_path = env["model_path"]
-    assert model_path.endswith("ppo/WMRPointToPose-v1_1/WMRPointToPose-v1.zip")
+    assert model_path.endswith("ppo/WMRPointToPose-v2_1/WMRPointToPose-v2.zip")
     assert env["vecnormalize"] and env["training"] is False and env["norm_reward"] is False
-    ours = load_npz(tmp / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1" / "vecnormalize.npz")
+    ours = load_npz(tmp / "ppo" / "WMRPointToPose-v2_1" / "WMRPointToPose-v2" / "vecnormalize.npz")
     np.testing.assert_array_equal(env["mean"], ours.obs_mean)
     np.testing.assert_array_equal(env["var"], ours.obs_var)
     assert not np.allclose(ours.normalize(raw[0]), raw[0])  # the statistics matter
-    pol, our_actions = _our_actions(model_path, "WMRPointToPose-v1", 3, len(zoo_actions))
+    pol, our_actions = _our_actions(model_path, "WMRPointToPose-v2", 3, len(zoo_actions))
     assert pol.stats.source.endswith("vecnormalize.npz")  # ours never reads the pickle
     np.testing.assert_allclose(zoo_actions, our_actions, rtol=1e-5, atol=1e-6)
 
@@ -750,7 +750,7 @@ def test_an_agents_train_run_replays_through_rl_zoo3_with_its_normalisation(trai
 def test_rl_zoo3_enjoy_command_replays_an_agents_train_run(trained):
     _needs_rl_zoo3()
     tmp, _ = trained
-    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "WMRPointToPose-v1"]
+    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "WMRPointToPose-v2"]
     cmd += ["--gym-packages", "wmr_gym", "-f", str(tmp), "--exp-id", "1", "--no-render"]
     cmd += ["-n", "20", "--num-threads", "1"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
@@ -763,16 +763,16 @@ def zoo_run(tmp_path_factory):
     """A real rl-zoo3 training run (256 timesteps, one evaluation) on our hyperparameter file."""
     _needs_rl_zoo3()
     tmp = tmp_path_factory.mktemp("zoo")
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "WMRPointToPose-v1"]
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "WMRPointToPose-v2"]
     cmd += ["--gym-packages", "wmr_gym", "-conf", str(ROOT / "wmr_gym/agents/hyperparams/ppo.yml")]
     cmd += ["-params", "n_envs:2", "n_steps:128", "batch_size:64", "n_epochs:1", "-n", "256"]
     cmd += ["--eval-freq", "256", "--eval-episodes", "1", "--num-threads", "1", "--seed", "0"]
     cmd += ["-f", str(tmp), "--verbose", "0"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    run = tmp / "ppo" / "WMRPointToPose-v1_1"
-    assert (run / "best_model.zip").is_file() and (run / "WMRPointToPose-v1.zip").is_file()
-    assert (run / "WMRPointToPose-v1" / "vecnormalize.pkl").is_file()
+    run = tmp / "ppo" / "WMRPointToPose-v2_1"
+    assert (run / "best_model.zip").is_file() and (run / "WMRPointToPose-v2.zip").is_file()
+    assert (run / "WMRPointToPose-v2" / "vecnormalize.pkl").is_file()
     return tmp, run
 
 
@@ -782,12 +782,12 @@ def test_rl_zoo3_best_model_is_evaluated_with_its_statistics(zoo_run, capsys):
     from wmr_gym.agents.evaluate import main
 
     tmp, run = zoo_run
-    env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v1", load_best=True)
+    env, zoo_actions, raw = _rl_zoo3_replay(tmp, "WMRPointToPose-v2", load_best=True)
     assert env["model_path"].endswith("best_model.zip") and env["vecnormalize"]
-    pol, our_actions = _our_actions(env["model_path"], "WMRPointToPose-v1", 3, len(zoo_actions))
-    assert pol.stats.source == str(run / "WMRPointToPose-v1" / "vecnormalize.pkl")
+    pol, our_actions = _our_actions(env["model_path"], "WMRPointToPose-v2", 3, len(zoo_actions))
+    assert pol.stats.source == str(run / "WMRPointToPose-v2" / "vecnormalize.pkl")
     assert not np.allclose(pol.stats.normalize(raw[0]), raw[0])  # the statistics matter
     np.testing.assert_allclose(zoo_actions, our_actions, rtol=1e-5, atol=1e-6)
-    summary = main([str(run / "best_model.zip"), "--env", "WMRPointToPose-v1", "--episodes", "1"])
-    assert summary["statistics"] == str(run / "WMRPointToPose-v1" / "vecnormalize.pkl")
+    summary = main([str(run / "best_model.zip"), "--env", "WMRPointToPose-v2", "--episodes", "1"])
+    assert summary["statistics"] == str(run / "WMRPointToPose-v2" / "vecnormalize.pkl")
     assert summary["episodes"] == 1

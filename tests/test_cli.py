@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PRETRAINED = ROOT / "wmr_gym" / "pretrained"
-P2P = PRETRAINED / "WMRPointToPose-v1.zip"
+P2P = PRETRAINED / "WMRPointToPose-v2.zip"
 WF = PRETRAINED / "WMRWallFollow-v1.zip"
 
 needs_pretrained = pytest.mark.skipif(
@@ -57,7 +57,7 @@ def call(main, argv, capsys) -> tuple[int, str, int]:
 )
 def test_train_refuses_bad_arguments_before_writing_anything(tmp_path, args, named):
     logs = tmp_path / "logs"
-    proc = run("agents.train", "--env", "WMRPointToPose-v1", "--log-folder", logs, *args)
+    proc = run("agents.train", "--env", "WMRPointToPose-v2", "--log-folder", logs, *args)
     assert proc.returncode == 2, proc.stderr[-2000:]
     msg = last_line(proc)
     assert "error" in msg and all(n in msg for n in named), msg
@@ -90,7 +90,7 @@ def test_train_refuses_bad_arguments_in_process(tmp_path, capsys, args, named):
     from wmr_gym.agents.train import main
 
     logs = tmp_path / "logs"
-    code, msg, _ = call(main, ["--env", "WMRPointToPose-v1", "--log-folder", logs, *args], capsys)
+    code, msg, _ = call(main, ["--env", "WMRPointToPose-v2", "--log-folder", logs, *args], capsys)
     assert code == 2 and "error" in msg and all(n in msg for n in named), msg
     assert not logs.exists()
 
@@ -101,7 +101,7 @@ def test_train_log_folder_that_cannot_be_made(tmp_path, capsys):
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
     code, msg, _ = call(
-        main, ["--env", "WMRPointToPose-v1", "--log-folder", blocker / "logs"], capsys
+        main, ["--env", "WMRPointToPose-v2", "--log-folder", blocker / "logs"], capsys
     )
     assert code == 2 and "--log-folder" in msg and str(blocker) in msg, msg
 
@@ -120,10 +120,10 @@ def test_train_resume_with_a_model_for_another_env_names_both_spaces(tmp_path, c
 
     logs = tmp_path / "logs"
     code, msg, lines = call(
-        main, ["--env", "WMRPointToPose-v1", "-i", WF, "--log-folder", logs], capsys
+        main, ["--env", "WMRPointToPose-v2", "-i", WF, "--log-folder", logs], capsys
     )
     assert code == 2 and lines == 1, msg
-    assert "shape=(11,)" in msg and "shape=(16,)" in msg and "WMRPointToPose-v1" in msg, msg
+    assert "shape=(11,)" in msg and "shape=(16,)" in msg and "WMRPointToPose-v2" in msg, msg
     assert not logs.exists()
 
 
@@ -131,15 +131,15 @@ def test_train_resume_with_a_model_for_another_env_names_both_spaces(tmp_path, c
 def test_train_resume_without_statistics_names_the_files_looked_for(tmp_path, capsys):
     from wmr_gym.agents.train import main
 
-    model = tmp_path / "m" / "WMRPointToPose-v1.zip"
+    model = tmp_path / "m" / "WMRPointToPose-v2.zip"
     model.parent.mkdir()
     shutil.copyfile(P2P, model)
     logs = tmp_path / "logs"
     code, msg, _ = call(
-        main, ["--env", "WMRPointToPose-v1", "-i", model, "--log-folder", logs], capsys
+        main, ["--env", "WMRPointToPose-v2", "-i", model, "--log-folder", logs], capsys
     )
     assert code == 2 and "no normalisation statistics" in msg, msg
-    assert "WMRPointToPose-v1/vecnormalize.pkl" in msg and not logs.exists()
+    assert "WMRPointToPose-v2/vecnormalize.pkl" in msg and not logs.exists()
 
 
 def test_a_run_that_fails_before_training_leaves_no_folder(tmp_path):
@@ -148,7 +148,7 @@ def test_a_run_that_fails_before_training_leaves_no_folder(tmp_path):
     proc = run(
         "agents.train",
         "--env",
-        "WMRPointToPose-v1",
+        "WMRPointToPose-v2",
         "--log-folder",
         logs,
         "-n",
@@ -174,7 +174,7 @@ def test_a_run_that_fails_before_training_leaves_no_folder(tmp_path):
 def test_evaluate_refuses_bad_arguments(capsys, args, named):
     from wmr_gym.agents.evaluate import main
 
-    code, msg, _ = call(main, [P2P, "--env", "WMRPointToPose-v1", *args], capsys)
+    code, msg, _ = call(main, [P2P, "--env", "WMRPointToPose-v2", *args], capsys)
     assert code == 2 and all(n in msg for n in named), msg
 
 
@@ -186,7 +186,7 @@ def test_unwritable_output_refused_before_a_long_evaluation(tmp_path):
         "agents.evaluate",
         P2P,
         "--env",
-        "WMRPointToPose-v1",
+        "WMRPointToPose-v2",
         "--episodes",
         "100000",
         "--json",
@@ -201,7 +201,7 @@ def test_unwritable_output_refused_before_a_long_evaluation(tmp_path):
 def test_every_output_path_is_checked(tmp_path, capsys, flag):
     from wmr_gym.agents.evaluate import main
 
-    argv = [P2P, "--env", "WMRPointToPose-v1", "--episodes", "100000"]
+    argv = [P2P, "--env", "WMRPointToPose-v2", "--episodes", "100000"]
     code, msg, _ = call(main, [*argv, flag, tmp_path / "no_such_dir" / "x"], capsys)
     assert code == 2 and flag in msg and "no_such_dir" in msg, msg
     code, msg, _ = call(main, [*argv, flag, tmp_path], capsys)  # a directory where a file is wanted
@@ -217,18 +217,18 @@ def test_every_output_path_is_checked(tmp_path, capsys, flag):
 
 @needs_pretrained
 def test_evaluate_without_statistics_is_an_error_unless_no_normalize(tmp_path, capsys):
-    model = tmp_path / "WMRPointToPose-v1.zip"
+    model = tmp_path / "WMRPointToPose-v2.zip"
     shutil.copyfile(P2P, model)
-    proc = run("agents.evaluate", model, "--env", "WMRPointToPose-v1", "--episodes", "1")
+    proc = run("agents.evaluate", model, "--env", "WMRPointToPose-v2", "--episodes", "1")
     assert proc.returncode == 2, proc.stderr[-2000:]
     msg = last_line(proc)
     assert "no normalisation statistics" in msg and "--no-normalize" in msg
-    for looked in ("WMRPointToPose-v1.vecnormalize.npz", "WMRPointToPose-v1/vecnormalize.pkl"):
+    for looked in ("WMRPointToPose-v2.vecnormalize.npz", "WMRPointToPose-v2/vecnormalize.pkl"):
         assert looked in msg, msg
     from wmr_gym.agents.evaluate import main
 
     out = tmp_path / "raw.json"
-    argv = [model, "--env", "WMRPointToPose-v1", "--episodes", "1", "--json", out]
+    argv = [model, "--env", "WMRPointToPose-v2", "--episodes", "1", "--json", out]
     code, msg, _ = call(main, [*argv, "--no-normalize"], capsys)
     assert code == 0 and out.is_file(), msg
     import json
@@ -242,24 +242,24 @@ def test_evaluate_with_statistics_of_the_wrong_kind(tmp_path, capsys):
 
     from wmr_gym.agents.evaluate import main
 
-    model = tmp_path / "WMRPointToPose-v1.zip"
+    model = tmp_path / "WMRPointToPose-v2.zip"
     shutil.copyfile(P2P, model)
-    (tmp_path / "WMRPointToPose-v1").mkdir()
-    with open(tmp_path / "WMRPointToPose-v1" / "vecnormalize.pkl", "wb") as f:
+    (tmp_path / "WMRPointToPose-v2").mkdir()
+    with open(tmp_path / "WMRPointToPose-v2" / "vecnormalize.pkl", "wb") as f:
         pickle.dump({"obs_rms": None}, f)
-    code, msg, _ = call(main, [model, "--env", "WMRPointToPose-v1", "--episodes", "1"], capsys)
+    code, msg, _ = call(main, [model, "--env", "WMRPointToPose-v2", "--episodes", "1"], capsys)
     assert code == 2 and "vecnormalize.pkl" in msg and "not an SB3 VecNormalize" in msg, msg
-    (tmp_path / "WMRPointToPose-v1.vecnormalize.npz").write_text("not an archive")
-    code, msg, _ = call(main, [model, "--env", "WMRPointToPose-v1", "--episodes", "1"], capsys)
-    assert code == 2 and "WMRPointToPose-v1.vecnormalize.npz" in msg, msg
+    (tmp_path / "WMRPointToPose-v2.vecnormalize.npz").write_text("not an archive")
+    code, msg, _ = call(main, [model, "--env", "WMRPointToPose-v2", "--episodes", "1"], capsys)
+    assert code == 2 and "WMRPointToPose-v2.vecnormalize.npz" in msg, msg
 
 
 @needs_pretrained
 def test_evaluate_model_for_another_env_names_both_spaces():
-    proc = run("agents.evaluate", WF, "--env", "WMRPointToPose-v1", "--episodes", "1")
+    proc = run("agents.evaluate", WF, "--env", "WMRPointToPose-v2", "--episodes", "1")
     assert proc.returncode == 2, proc.stderr[-2000:]
     msg = last_line(proc)
-    assert "WMRWallFollow-v1.zip" in msg and "WMRPointToPose-v1" in msg
+    assert "WMRWallFollow-v1.zip" in msg and "WMRPointToPose-v2" in msg
     assert "shape=(11,)" in msg and "shape=(16,)" in msg, msg
     assert len(proc.stderr.strip().splitlines()) == 1  # one line, no traceback
 
@@ -311,7 +311,7 @@ def test_benchmark_default_envs_skip_a_point_to_pose_only_controller_with_a_note
             "kanayama",
         ]
     )
-    assert [(r["env"], r["controller"]) for r in rows] == [("WMRPointToPose-v1", "kanayama")]
+    assert [(r["env"], r["controller"]) for r in rows] == [("WMRPointToPose-v2", "kanayama")]
     assert "does not apply to WMRWallFollow-v1" in capsys.readouterr().err
 
 
@@ -322,16 +322,16 @@ def test_benchmark_sb3_model_goes_through_the_checked_loader(tmp_path, capsys):
     out = tmp_path / "out"
     base = ["--episodes", "1", "--out", out, "--no-progress"]
     code, msg, lines = call(
-        main, [*base, "--env", "WMRPointToPose-v1", "--controller", f"sb3:{WF}"], capsys
+        main, [*base, "--env", "WMRPointToPose-v2", "--controller", f"sb3:{WF}"], capsys
     )
     assert code == 2 and lines == 1 and "shape=(11,)" in msg and "shape=(16,)" in msg, msg
     code, msg, _ = call(main, [*base, "--controller", f"sb3:{P2P}"], capsys)  # default: both envs
     assert code == 2 and "WMRWallFollow-v1" in msg and "--env" in msg, msg
-    bare = tmp_path / "m" / "WMRPointToPose-v1.zip"
+    bare = tmp_path / "m" / "WMRPointToPose-v2.zip"
     bare.parent.mkdir()
     shutil.copyfile(P2P, bare)
     code, msg, _ = call(
-        main, [*base, "--env", "WMRPointToPose-v1", "--controller", f"sb3:{bare}"], capsys
+        main, [*base, "--env", "WMRPointToPose-v2", "--controller", f"sb3:{bare}"], capsys
     )
     assert code == 2 and "no normalisation statistics" in msg, msg
     blocker = tmp_path / "file"
@@ -346,7 +346,7 @@ def test_wmr_gym_console_script_exit_codes():
     assert proc.returncode == 2 and "nosuch" in proc.stderr
     proc = run("wmr_gym.cli")
     assert proc.returncode == 2 and "no command" in proc.stderr
-    proc = run("wmr_gym.cli", "evaluate", P2P, "--env", "WMRPointToPose-v1", "--seed", "-5")
+    proc = run("wmr_gym.cli", "evaluate", P2P, "--env", "WMRPointToPose-v2", "--seed", "-5")
     assert proc.returncode == 2 and "--seed" in last_line(proc)
 
 
@@ -417,12 +417,12 @@ def test_env_kwargs_take_rl_zoo3_syntax_and_reach_the_env(monkeypatch, tmp_path)
     from wmr_gym.benchmarks.compare import main
 
     main(
-        ["--env", "WMRPointToPose-v1", "--controller", "baseline", "--episodes", "1"]
+        ["--env", "WMRPointToPose-v2", "--controller", "baseline", "--episodes", "1"]
         + ["--no-plots", "--no-progress", "--out", str(tmp_path / "out")]
         + ["--env-kwargs", "load_mass_kg:5", "traction:friction_circle"]
     )
     wanted = {"load_mass_kg": 5, "traction": "friction_circle"}
-    assert ("WMRPointToPose-v1", wanted) in made
+    assert ("WMRPointToPose-v2", wanted) in made
 
 
 @needs_pretrained
@@ -432,7 +432,7 @@ def test_evaluate_runs_the_episodes_with_the_env_kwargs(tmp_path, capsys):
     from wmr_gym.agents.evaluate import main
 
     out = tmp_path / "e.json"
-    argv = [P2P, "--env", "WMRPointToPose-v1", "--episodes", "2", "--json", out]
+    argv = [P2P, "--env", "WMRPointToPose-v2", "--episodes", "2", "--json", out]
     code, msg, _ = call(main, [*argv, "--env-kwargs", "max_episode_steps:7"], capsys)
     assert code == 0, msg
     d = json.loads(out.read_text())
@@ -445,11 +445,11 @@ def test_train_resumes_a_shipped_policy_whose_bounds_differ(tmp_path):
     """The shipped v0-era policies differ from the v1 ids in observation bounds only: check_spaces
     warns, and the run resumes (SB3's own check would refuse the bounds)."""
     logs = tmp_path / "logs"
-    args = ["--env", "WMRPointToPose-v1", "-i", P2P, "--n-envs", "2", "-params", "n_steps:64"]
+    args = ["--env", "WMRPointToPose-v2", "-i", P2P, "--n-envs", "2", "-params", "n_steps:64"]
     args += ["-n", "128", "-f", logs, "--no-progress", "--eval-freq", "100000"]
     proc = run("agents.train", *args)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert (logs / "ppo" / "WMRPointToPose-v1_1" / "WMRPointToPose-v1.zip").is_file()
+    assert (logs / "ppo" / "WMRPointToPose-v2_1" / "WMRPointToPose-v2.zip").is_file()
 
 
 def test_a_missing_extra_met_after_the_command_starts_is_named_and_other_errors_are_not(

@@ -27,15 +27,15 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
         "episodes.json",
         "metrics.png",
         "trajectories_WMRWallFollow-v1.png",
-        "trajectories_WMRPointToPose-v1.png",
+        "trajectories_WMRPointToPose-v2.png",
     ):
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     res = json.loads((out / "results.json").read_text())
     assert {(r["env"], r["controller"]) for r in res} == {
         ("WMRWallFollow-v1", "baseline"),
         ("WMRWallFollow-v1", "user_controllers:GentleForward"),
-        ("WMRPointToPose-v1", "baseline"),
-        ("WMRPointToPose-v1", "user_controllers:GentleForward"),
+        ("WMRPointToPose-v2", "baseline"),
+        ("WMRPointToPose-v2", "user_controllers:GentleForward"),
     }
     for r in res:
         assert 0.0 <= r["success_rate_low"] <= r["success_rate"] <= r["success_rate_high"] <= 1
@@ -44,7 +44,7 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
             assert key in r
         assert "bound_fallbacks" in r
     base = {r["env"]: r for r in res if r["controller"] == "baseline"}
-    p2p = base["WMRPointToPose-v1"]
+    p2p = base["WMRPointToPose-v2"]
     assert p2p["success_rate"] == 1.0 and p2p["success_rate_low"] < 1.0  # Wilson, not "+/- 0"
     assert p2p["time_ratio_task_bound"] >= 1.0  # never faster than the bound
     # the thesis's plan driven at its own (slower) scaling: slower than that plan's optimum too
@@ -68,11 +68,11 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
                 "collision_at_corner",
             ):
                 assert key in e
-        if e["env"] == "WMRPointToPose-v1":
+        if e["env"] == "WMRPointToPose-v2":
             assert math.isfinite(e["task_bound_s"]) and "time_ratio_task_bound" in e
             if e["success"]:
                 assert math.isfinite(e["time_ratio_task_bound"])
-    assert "| WMRPointToPose-v1 | baseline |" in compare.markdown(rows)
+    assert "| WMRPointToPose-v2 | baseline |" in compare.markdown(rows)
 
 
 def test_same_seeds_same_results(tmp_path):
@@ -87,7 +87,7 @@ def test_missing_user_controller_stops_with_its_name_and_keeps_results(tmp_path,
         _run(
             tmp_path,
             "--env",
-            "WMRPointToPose-v1",
+            "WMRPointToPose-v2",
             "--controller",
             "baseline",
             "--controller",
@@ -119,7 +119,7 @@ def test_bad_action_stops_with_the_controllers_name_and_keeps_results(tmp_path, 
 def test_unknown_spec_and_missing_model_named(tmp_path):
     import gymnasium as gym
 
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     with pytest.raises(compare.ControllerError, match="teleport"):
         compare.build_controller("teleport", env)
     with pytest.raises(compare.ControllerError, match="nope.zip"):
@@ -201,7 +201,7 @@ def test_committed_benchmark_no_episode_beats_its_task_bound():
     point-to-pose episode has a bound, no successful one is >2% faster than it, and the
     results carry the fields the README reads."""
     eps = json.loads((DOCS / "episodes.json").read_text())
-    p2p = [e for e in eps if e["env"] == "WMRPointToPose-v1"]
+    p2p = [e for e in eps if e["env"] == "WMRPointToPose-v2"]
     assert {e["seed"] for e in p2p} == set(range(20))
     for e in p2p:
         assert math.isfinite(e["task_bound_s"]), e
@@ -211,7 +211,7 @@ def test_committed_benchmark_no_episode_beats_its_task_bound():
     for r in rows:
         for key in ("success_rate", "success_rate_low", "success_rate_high", "bound_fallbacks"):
             assert key in r
-        if r["env"] == "WMRPointToPose-v1":
+        if r["env"] == "WMRPointToPose-v2":
             assert r["time_ratio_task_bound"] is not None and "time_ratio_plan" in r
             assert r["time_ratio_task_bound_n"] == round(r["success_rate"] * r["episodes"])
     # the classical wall follower on the same seeds: no collision (at a corner or elsewhere),

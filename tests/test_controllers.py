@@ -22,7 +22,7 @@ WF = WallFollowTask.layout
 def _run_p2p(ctrl, case, extra_s=3.0, **env_kwargs):
     """Run to the scaled reference's end plus ``extra_s`` (tolerances tight: no early stop)."""
     env = gym.make(
-        "WMRPointToPose-v1",
+        "WMRPointToPose-v2",
         position_tolerance_m=1e-3,
         heading_tolerance_deg=0.01,
         max_episode_steps=2000,
@@ -114,7 +114,7 @@ def test_bad_action_from_a_controller_is_named():
         def predict(self, obs, state=None, episode_start=None, deterministic=True):
             return np.array([np.nan, 0.0]), state
 
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     with pytest.raises(BadActionError, match="broken"):
         run_episode(env, Broken(), 0, name="broken")
 
@@ -150,7 +150,7 @@ def test_batched_predict_acts_as_one_controller_per_env():
 def test_polar_regulator_reaches_random_goals():
     from wmr_gym.controllers import PolarPointToPose
 
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     recs = [run_episode(env, PolarPointToPose.from_env(env), s) for s in range(5)]
     assert summarize(recs)["success_rate"] == 1.0
 
@@ -162,7 +162,7 @@ def test_polar_regulator_reaches_random_goals():
 def test_time_optimal_baseline_drives_close_to_its_bound_and_stops_on_the_goal(start, goal):
     from wmr_gym.trajectories import task_bound
 
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     ctrl = TimeOptimalPointToPose.from_env(env)
     rec = run_episode(env, ctrl, 0, options={"start_pose": start, "goal_pose": goal})
     bound = task_bound(env.unwrapped.params, start, goal)
@@ -179,7 +179,7 @@ def test_time_optimal_baseline_drives_close_to_its_bound_and_stops_on_the_goal(s
 def test_time_optimal_commands_replayed_in_the_model_reach_the_goal():
     """Re-simulate what the controller commanded (the plant's clipping included) in the
     analytic model: the commands themselves take the robot to the goal and stop it."""
-    env = gym.make("WMRPointToPose-v1", sensor_noise=0.0)
+    env = gym.make("WMRPointToPose-v2", sensor_noise=0.0)
     ctrl = TimeOptimalPointToPose.from_env(env)
     actions = []
     obs, info = env.reset(seed=0, options={"case": "thesis"})

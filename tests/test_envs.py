@@ -103,7 +103,7 @@ def test_nan_action_is_an_error_and_out_of_range_is_clipped(env_id):
 
 
 def test_info_contract_and_torque_mapping():
-    env = gym.make("WMRPointToPose-v1", torque_limit_nm=10.0)
+    env = gym.make("WMRPointToPose-v2", torque_limit_nm=10.0)
     _, info = env.reset(seed=0)
     assert "randomization" in info
     _, _, _, _, info = env.step(np.array([0.5, -0.25], dtype=np.float32))
@@ -145,7 +145,7 @@ def test_bad_render_mode_named():
 def test_unknown_option_and_reset_option_are_errors():
     with pytest.raises(TypeError):
         gym.make("WMRWallFollow-v1", load_kg=20.0)
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     with pytest.raises(ValueError, match="colour"):
         env.reset(seed=0, options={"colour": "red"})
     with pytest.raises(ValueError, match="case"):
@@ -161,7 +161,7 @@ def test_rates_declared_and_validated():
 
 
 def test_thesis_cases_selectable():
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     _, info = env.reset(seed=0, options={"case": "thesis_load"})
     np.testing.assert_allclose(info["pose"], [0, 0, 0])
     np.testing.assert_allclose(info["goal"], [1.5, 7.0, math.pi / 2])
@@ -172,7 +172,7 @@ def test_thesis_cases_selectable():
 
 
 def test_domain_randomization_reported_and_reproducible():
-    env = gym.make("WMRPointToPose-v1", domain_randomization=True)
+    env = gym.make("WMRPointToPose-v2", domain_randomization=True)
     _, i1 = env.reset(seed=5)
     _, i2 = env.reset(seed=5)
     _, i3 = env.reset(seed=6)
@@ -181,7 +181,7 @@ def test_domain_randomization_reported_and_reproducible():
 
 
 def test_command_latency_delays_torque():
-    env = gym.make("WMRPointToPose-v1", command_latency_steps=2)
+    env = gym.make("WMRPointToPose-v2", command_latency_steps=2)
     env.reset(seed=0)
     a = np.array([0.5, 0.5], dtype=np.float32)
     torques = [env.step(a)[4]["motor_torque"][0] for _ in range(3)]

@@ -12,7 +12,7 @@ from wmr_gym.controllers import ThesisPointToPose
 from wmr_gym.tasks.point_to_pose_goal import GOAL_INFO_KEYS
 
 GOAL_ID = "WMRPointToPoseGoal-v1"
-FLAT_ID = "WMRPointToPose-v1"
+FLAT_ID = "WMRPointToPose-v2"
 REWARD_TYPES = ["sparse", "dense"]
 OBS_NAMES = (
     "speed",

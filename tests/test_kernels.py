@@ -178,7 +178,7 @@ def test_vector_env_with_and_without_kernels_gives_the_same_rollout(numpy_only):
     assert wmr_gym.ENV_IDS  # the ids are registered by the import above
 
 
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPose-v1"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPose-v2"])
 def test_single_env_with_and_without_kernels_gives_the_same_rollout(numpy_only, env_id):
     """One robot: the compiled sub-step and ray casts against the Python sub-step and pymunk's
     own ray queries (what the single env runs without numba), through wall contacts in the

@@ -19,7 +19,7 @@ from stable_baselines3 import PPO  # noqa: E402
 from wmr_gym.sb3 import ObservationFields, make_sb3_vec_env  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-P2P = "WMRPointToPose-v1"
+P2P = "WMRPointToPose-v2"
 FIELDS = ["goal_x_robot", "goal_y_robot", "speed"]
 
 
@@ -138,8 +138,9 @@ def test_seeds_sweep_checks_its_output_paths_before_training(tmp_path):
 def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
     """30,000 timesteps of PPO with ppo.yml's point-to-pose policy (its observation fields,
     initial std and gamma; smaller rollouts) raise the deterministic policy's mean return on ten
-    fixed episodes. Measured when written: from -1.0..-1.1 to +1.5..+2.5 for training seeds
-    0, 1, 2 (the approach potential alone is worth the start's distance, 3-8 m)."""
+    fixed episodes. Measured on -v2 (training seeds 0, 1, 2, the env and the model seeded
+    alike): from -1.11, -1.08, -1.01 to +1.50, +2.10, +2.47 (on -v1 when written: -1.0..-1.1 to
+    +1.5..+2.5); the approach potential alone is worth the start's distance, 3-8 m."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     from wmr_gym.agents.common import load_hyperparams, parse_literal

@@ -65,7 +65,7 @@ def test_the_wheel_has_every_file_of_the_package_and_its_data(wheel):
     _, names, _ = wheel
     package = {f for f in tracked_files() if f.startswith("wmr_gym/")}
     assert package - set(names) == set()  # every tracked file of wmr_gym, data included
-    for env_id in ("WMRWallFollow-v1", "WMRPointToPose-v1"):
+    for env_id in ("WMRWallFollow-v1", "WMRPointToPose-v1", "WMRPointToPose-v2"):
         for suffix in (".zip", ".vecnormalize.npz", ".json"):
             assert f"wmr_gym/pretrained/{env_id}{suffix}" in names
     for algo in ("ppo", "sac"):
@@ -124,8 +124,8 @@ def test_a_pretrained_policy_loads_by_its_id_and_acts():
 
     from wmr_gym.pretrained import load_pretrained
 
-    policy = load_pretrained("WMRPointToPose-v1")
-    env = gym.make("WMRPointToPose-v1")
+    policy = load_pretrained("WMRPointToPose-v2")
+    env = gym.make("WMRPointToPose-v2")
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs, deterministic=True)
     assert env.action_space.contains(action)

@@ -276,12 +276,12 @@ def test_traction_option_is_validated():
 
     with pytest.raises(ValueError, match="traction"):
         BatchPlant(2, P, traction="ice")
-    for env_id in ("WMRPointToPose-v1", "WMRWallFollow-v1"):
+    for env_id in ("WMRPointToPose-v2", "WMRWallFollow-v1"):
         with pytest.raises(ValueError, match="traction.*'ice'"):
             gym.make(env_id, traction="ice")
     with pytest.raises(ValueError, match="traction"):
         gym.make_vec(
-            "WMRPointToPose-v1", num_envs=2, vectorization_mode="vector_entry_point", traction=0
+            "WMRPointToPose-v2", num_envs=2, vectorization_mode="vector_entry_point", traction=0
         )
 
 
@@ -290,7 +290,7 @@ def test_friction_circle_in_the_envs_reports_wheelspin_and_dead_reckoning_drifts
 
     import wmr_gym  # noqa: F401
 
-    env = gym.make("WMRPointToPose-v1", traction="friction_circle", sensor_noise=0.0)
+    env = gym.make("WMRPointToPose-v2", traction="friction_circle", sensor_noise=0.0)
     env.reset(seed=0)
     for _ in range(20):
         _, _, _, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
@@ -300,7 +300,7 @@ def test_friction_circle_in_the_envs_reports_wheelspin_and_dead_reckoning_drifts
     drift = np.hypot(*(info["pose_estimate"][:2] - info["pose"][:2]))
     assert drift > 1.0
     venv = gym.make_vec(
-        "WMRPointToPose-v1",
+        "WMRPointToPose-v2",
         num_envs=2,
         vectorization_mode="vector_entry_point",
         traction="friction_circle",
@@ -346,9 +346,9 @@ def test_dc_motor_line_in_the_vector_env_equals_the_single_env_and_is_validated(
     import wmr_gym  # noqa: F401
 
     kw = {"motor_no_load_speed_rad_per_s": 300.0, "sensor_noise": 0.0}
-    env = gym.make("WMRPointToPose-v1", **kw)
+    env = gym.make("WMRPointToPose-v2", **kw)
     env.reset(seed=0)
-    venv = gym.make_vec("WMRPointToPose-v1", 2, vectorization_mode="vector_entry_point", **kw)
+    venv = gym.make_vec("WMRPointToPose-v2", 2, vectorization_mode="vector_entry_point", **kw)
     venv.reset(seed=0)
     for _ in range(10):  # 0.5 s at full command, on the open floor
         _, _, term, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
@@ -358,6 +358,6 @@ def test_dc_motor_line_in_the_vector_env_equals_the_single_env_and_is_validated(
     assert np.all(info["motor_torque"] < 25.0) and info["velocity"][0] > 2.0
     for bad in (0.0, -5.0, math.nan):
         with pytest.raises(ValueError, match="motor_no_load_speed_rad_per_s"):
-            gym.make("WMRPointToPose-v1", motor_no_load_speed_rad_per_s=bad)
+            gym.make("WMRPointToPose-v2", motor_no_load_speed_rad_per_s=bad)
     with pytest.raises(ValueError, match="motor_no_load_speed_rad_per_s"):
         P.replace(motor_no_load_speed_rad_per_s=-math.inf)

@@ -77,13 +77,13 @@ def test_wall_following_png_draws_each_episodes_walls(tmp_path, figures):
 
 
 def test_point_to_pose_png_draws_the_goals_and_one_panel(tmp_path, figures):
-    records = _records("WMRPointToPose-v1", [0, 1])
-    evaluate.plot_trajectories(records, tmp_path / "p.png", "WMRPointToPose-v1: m.zip")
+    records = _records("WMRPointToPose-v2", [0, 1])
+    evaluate.plot_trajectories(records, tmp_path / "p.png", "WMRPointToPose-v2: m.zip")
     (fig,) = figures
     visible = [a for a in fig.axes if a.get_visible()]
     assert len(visible) == 1  # one room for every episode
     arrows = [t for t in visible[0].texts if getattr(t, "arrow_patch", None) is not None]
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     goals = []
     for rec in records:
         _, info = env.reset(seed=rec.seed)

@@ -168,12 +168,12 @@ def test_a_physics_step_the_contact_solver_cannot_resolve_is_refused(dt):
 
 
 def test_the_step_limit_follows_the_robot_the_options_allow():
-    gym.make("WMRPointToPose-v1", physics_dt=0.0125)  # 0.42 m per step at 33.3 m/s: fine
-    gym.make("WMRPointToPose-v1", physics_dt=0.025, torque_limit_nm=10.0)  # 11 m/s
+    gym.make("WMRPointToPose-v2", physics_dt=0.0125)  # 0.42 m per step at 33.3 m/s: fine
+    gym.make("WMRPointToPose-v2", physics_dt=0.025, torque_limit_nm=10.0)  # 11 m/s
     with pytest.raises(ValueError, match="physics_dt.*333 m/s"):
-        gym.make("WMRPointToPose-v1", domain_randomization={"friction": 0.9})
+        gym.make("WMRPointToPose-v2", domain_randomization={"friction": 0.9})
     with pytest.raises(ValueError, match="viscous_friction_kg_per_s"):
-        gym.make("WMRPointToPose-v1", params=P.replace(viscous_friction_kg_per_s=0.0))
+        gym.make("WMRPointToPose-v2", params=P.replace(viscous_friction_kg_per_s=0.0))
     thin = World(walls=room().walls, wall_thickness_m=0.01, name="thin")
     plant = BatchPlant(1, P, 0.0125)  # fine for the tasks' 0.2 m walls, not for 1 cm ones
     with pytest.raises(ValueError, match="'thin'.*physics_dt <= 0.01"):
@@ -198,13 +198,13 @@ def test_top_speed_and_reachable_rates_against_the_plant():
 
 
 def test_observation_rate_bounds_hold_for_the_options_or_are_refused():
-    for env_id in ("WMRWallFollow-v1", "WMRPointToPose-v1"):
+    for env_id in ("WMRWallFollow-v1", "WMRPointToPose-v2"):
         lay = gym.make(env_id).unwrapped.observation_layout
         for name in ("speed", "yaw_rate"):
             assert lay.high[lay[name]] == 100.0 and lay.low[lay[name]] == -100.0
-    gym.make("WMRPointToPose-v1", domain_randomization=True)
+    gym.make("WMRPointToPose-v2", domain_randomization=True)
     with pytest.raises(ValueError, match="yaw_rate reading of 1"):
-        gym.make("WMRPointToPose-v1", domain_randomization={"friction": 0.5}, physics_dt=0.005)
+        gym.make("WMRPointToPose-v2", domain_randomization={"friction": 0.5}, physics_dt=0.005)
 
 
 # --- item 9: clones in contact ----------------------------------------------------------------
@@ -312,8 +312,8 @@ def test_bad_make_options_are_value_errors_naming_them(kwargs, named):
         ("WMRWallFollow-v1", {"start_pose": (1.0, True, 0.0)}, "start_pose"),
         ("WMRWallFollow-v1", {"case": ["thesis_1"]}, "case"),
         ("WMRWallFollow-v1", {"reference_distance_m": math.nan}, "reference_distance_m"),
-        ("WMRPointToPose-v1", {"goal_pose": (14.0, 14.0, 0.7)}, "goal_pose.*into the wall"),
-        ("WMRPointToPose-v1", {"start_pose": (20.0, 0.0, 0.0)}, "start_pose"),
+        ("WMRPointToPose-v2", {"goal_pose": (14.0, 14.0, 0.7)}, "goal_pose.*into the wall"),
+        ("WMRPointToPose-v2", {"start_pose": (20.0, 0.0, 0.0)}, "start_pose"),
     ],
 )
 def test_bad_reset_options_are_value_errors_naming_them(env_id, options, named):
@@ -326,7 +326,7 @@ def test_good_poses_are_accepted():
     gym.make("WMRWallFollow-v1").reset(
         seed=0, options={"case": "thesis_1", "start_pose": (1.5, 0, 0)}
     )
-    gym.make("WMRPointToPose-v1").reset(seed=0, options={"goal_pose": (14.0, 14.0, 0.0)})
+    gym.make("WMRPointToPose-v2").reset(seed=0, options={"goal_pose": (14.0, 14.0, 0.0)})
 
 
 @pytest.mark.parametrize(
@@ -343,7 +343,7 @@ def test_good_poses_are_accepted():
     ],
 )
 def test_one_rule_for_actions(action):
-    env = gym.make("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v2")
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(action)
@@ -417,7 +417,7 @@ def _hundred_steps_in_bounds(env, rng):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v1", "WMRPointToPoseGoal-v1"]),
+    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v2", "WMRPointToPoseGoal-v1"]),
     options=st.fixed_dictionaries({}, optional=_MAKE),
     sonar=st.one_of(st.none(), _SONAR),
     seed=st.integers(0, 2**16),
@@ -444,7 +444,7 @@ _POSE = st.one_of(
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v1"]),
+    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v2"]),
     options=st.fixed_dictionaries(
         {},
         optional={

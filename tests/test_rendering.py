@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_closing_one_human_env_leaves_the_other_drawing():
     # conftest sets SDL_VIDEODRIVER=dummy: a real display surface, no window on screen
-    a = gym.make("WMRPointToPose-v1", render_mode="human")
+    a = gym.make("WMRPointToPose-v2", render_mode="human")
     b = gym.make("WMRWallFollow-v1", render_mode="human")
     a.reset(seed=0)
     b.reset(seed=0)
@@ -33,7 +33,7 @@ def test_closing_one_human_env_leaves_the_other_drawing():
     assert pygame.display.get_init()
     b.close()
     assert not pygame.display.get_init()  # the last one out shuts the display
-    c = gym.make("WMRPointToPose-v1", render_mode="human")  # and it comes back when needed
+    c = gym.make("WMRPointToPose-v2", render_mode="human")  # and it comes back when needed
     c.reset(seed=1)
     c.render()
     assert pygame.display.get_surface() is not None
@@ -43,7 +43,7 @@ def test_closing_one_human_env_leaves_the_other_drawing():
 def test_rgb_array_render_leaves_the_process_environment_alone():
     code = (
         "import os, gymnasium as gym, numpy as np, wmr_gym\n"
-        "env = gym.make('WMRPointToPose-v1', render_mode='rgb_array')\n"
+        "env = gym.make('WMRPointToPose-v2', render_mode='rgb_array')\n"
         "env.reset(seed=0)\n"
         "img = env.render()\n"
         "env.close()\n"
@@ -62,10 +62,10 @@ def test_rgb_array_render_leaves_the_process_environment_alone():
 
 
 def test_rgb_array_frames_do_not_depend_on_a_human_env_being_open():
-    r = gym.make("WMRPointToPose-v1", render_mode="rgb_array")
+    r = gym.make("WMRPointToPose-v2", render_mode="rgb_array")
     r.reset(seed=2)
     before = r.render()
-    h = gym.make("WMRPointToPose-v1", render_mode="human")
+    h = gym.make("WMRPointToPose-v2", render_mode="human")
     h.reset(seed=3)
     h.render()
     h.close()
@@ -211,7 +211,7 @@ def _read_xwd(path):
 def test_human_window_is_a_real_window_on_an_x_display(tmp_path):
     code = (
         "import subprocess, sys, numpy as np, gymnasium as gym, pygame, wmr_gym\n"
-        "env = gym.make('WMRPointToPose-v1', render_mode='human')\n"
+        "env = gym.make('WMRPointToPose-v2', render_mode='human')\n"
         "env.reset(seed=0)\n"
         "for _ in range(5):\n"
         "    env.step(np.array([0.5, 0.2], dtype=np.float32))\n"
@@ -245,7 +245,7 @@ def test_human_window_is_a_real_window_on_an_x_display(tmp_path):
 
 
 # --- the NumPy backend: rgb_array frames without pygame (issue 14, item 1) ---------------------
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPose-v1"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPose-v2"])
 def test_numpy_frames_show_what_pygame_frames_show(env_id):
     """The same scene by both backends: the same picture but for the lettering and line ends."""
     env = gym.make(env_id)
@@ -299,7 +299,7 @@ def test_without_pygame_the_envs_pass_check_env_with_its_render_check():
         "warnings.simplefilter('error')\n"
         "import gymnasium as gym, numpy as np, wmr_gym\n"
         "from gymnasium.utils.env_checker import check_env\n"
-        "for env_id in ('WMRWallFollow-v1', 'WMRPointToPose-v1'):\n"
+        "for env_id in ('WMRWallFollow-v1', 'WMRPointToPose-v2'):\n"
         "    env = gym.make(env_id, render_mode='rgb_array')\n"
         "    assert env.metadata['render_modes'] == ['rgb_array'], env.metadata\n"
         "    check_env(gym.make(env_id).unwrapped)\n"

@@ -28,7 +28,7 @@ def test_hyperparams_translate_from_the_sb3_entry():
     assert hp["norm_obs"] is True
     # rl-zoo3's linear schedule: RLlib gets its initial rate, and the script says so
     assert raw["learning_rate"] == "lin_3e-4" and hp["lr"] == 3e-4 and hp["lr_schedule_dropped"]
-    p2p = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRPointToPose-v1"))
+    p2p = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRPointToPose-v2"))
     assert p2p["policy_kwargs_dropped"] == ["features_extractor_class", "features_extractor_kwargs"]
 
 
@@ -43,7 +43,7 @@ def test_hyperparams_rllib_cannot_take_are_named():
 
 def test_rllib_id_makes_workers_import_the_package():
     assert train_rllib.rllib_id("WMRWallFollow-v1") == "wmr_gym:WMRWallFollow-v1"
-    assert train_rllib.rllib_id("wmr_gym:WMRPointToPose-v1") == "wmr_gym:WMRPointToPose-v1"
+    assert train_rllib.rllib_id("wmr_gym:WMRPointToPose-v2") == "wmr_gym:WMRPointToPose-v2"
 
 
 @pytest.mark.parametrize(
@@ -110,12 +110,12 @@ def test_env_runners_are_actors_on_the_native_vector_env_and_ppo_learns(local_ra
     actors and changes the policy's weights."""
     from ray.rllib.core import DEFAULT_MODULE_ID
 
-    raw = load_hyperparams("ppo", "WMRPointToPose-v1")
+    raw = load_hyperparams("ppo", "WMRPointToPose-v2")
     want_log_std = parse_literal(raw["policy_kwargs"], classes=False)["log_std_init"]
     hp = train_rllib.translate_hyperparams(raw)
     hp.update(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
     algo = train_rllib.build_config(
-        "WMRPointToPose-v1", hp, num_env_runners=2, num_envs_per_env_runner=3, seed=1
+        "WMRPointToPose-v2", hp, num_env_runners=2, num_envs_per_env_runner=3, seed=1
     ).build_algo()
     try:
         train_rllib.set_log_std(algo, hp["log_std_init"])
@@ -175,7 +175,7 @@ def test_the_script_runs_unchanged_on_a_two_node_cluster(tmp_path, monkeypatch):
 
         monkeypatch.setattr(Algorithm, "train", train_and_look)
         rows = train_rllib.main(
-            ["--env", "WMRPointToPose-v1", "--iterations", "1", "--num-env-runners", "2"]
+            ["--env", "WMRPointToPose-v2", "--iterations", "1", "--num-env-runners", "2"]
             + ["--num-envs-per-env-runner", "2", "-f", str(tmp_path), "--address", cluster.address]
             + SMALL
         )

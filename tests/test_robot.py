@@ -50,7 +50,7 @@ def test_wheel_order_is_converted_in_one_place_and_means_left_then_right():
     right, left = wheels_from_action(a)
     assert right.tolist() == [-0.7, 0.0] and left.tolist() == [0.2, 1.0]
     np.testing.assert_array_equal(action_order(np.stack([right, left], -1)), a)
-    env = gym.make("WMRPointToPose-v1", sensor_noise=0.0)
+    env = gym.make("WMRPointToPose-v2", sensor_noise=0.0)
     env.reset(seed=0)
     for _ in range(10):
         *_, info = env.step(np.array([0.5, 0.0], dtype=np.float32))  # left wheel only

@@ -106,7 +106,7 @@ def test_next_step_autoreset_convention(env_id):
 
 
 def test_truncation_after_max_episode_steps_then_reset():
-    venv = make_vec("WMRPointToPose-v1", 2, max_episode_steps=3)
+    venv = make_vec("WMRPointToPose-v2", 2, max_episode_steps=3)
     venv.reset(seed=0)
     zero = np.zeros((2, 2), dtype=np.float32)
     for _ in range(2):
@@ -137,7 +137,7 @@ def test_same_step_autoreset_reports_final_observation():
 
 
 def test_reset_mask_resets_only_those_sub_envs():
-    venv = make_vec("WMRPointToPose-v1", 3)
+    venv = make_vec("WMRPointToPose-v2", 3)
     venv.reset(seed=0)
     for _ in range(5):
         venv.step(np.full((3, 2), 0.3, dtype=np.float32))
@@ -162,16 +162,16 @@ def test_make_vec_validates_like_make(kwargs, match):
     kw = dict(kwargs)
     n = kw.pop("num_envs", 2)
     with pytest.raises(ValueError, match=match):
-        make_vec("WMRPointToPose-v1", n, **kw)
+        make_vec("WMRPointToPose-v2", n, **kw)
 
 
 def test_unknown_option_is_a_type_error_as_for_make():
     with pytest.raises(TypeError):
-        make_vec("WMRPointToPose-v1", 2, no_such_option=1)
+        make_vec("WMRPointToPose-v2", 2, no_such_option=1)
 
 
 def test_actions_checked():
-    venv = make_vec("WMRPointToPose-v1", 2)
+    venv = make_vec("WMRPointToPose-v2", 2)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         venv.step(np.zeros((3, 2)))
@@ -200,7 +200,7 @@ def test_sb3_adapter_and_ppo_learn_a_few_steps():
     from wmr_gym.sb3 import make_sb3_vec_env
 
     torch.set_num_threads(1)
-    venv = make_sb3_vec_env("WMRPointToPose-v1", 8, seed=0)
+    venv = make_sb3_vec_env("WMRPointToPose-v2", 8, seed=0)
     assert venv.get_attr("control_dt") == [0.05] * 8
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 8
     env = VecNormalize(VecMonitor(venv))
@@ -294,7 +294,7 @@ def test_random_steps_stay_inside_the_declared_spaces(env_id):
 def test_vector_env_pickles_and_continues_identically():
     import pickle
 
-    venv = make_vec("WMRPointToPose-v1", 4)
+    venv = make_vec("WMRPointToPose-v2", 4)
     venv.reset(seed=3)
     a = np.full((4, 2), 0.2, dtype=np.float32)
     for _ in range(5):
@@ -344,7 +344,7 @@ def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
             pass
 
     cap = Capture()
-    short = make_sb3_vec_env("WMRPointToPose-v1", 8, seed=0, env_kwargs={"max_episode_steps": 20})
+    short = make_sb3_vec_env("WMRPointToPose-v2", 8, seed=0, env_kwargs={"max_episode_steps": 20})
     model = PPO("MlpPolicy", short, n_steps=32, batch_size=128, n_epochs=1, seed=0)
     model.set_logger(Logger(None, [cap]))
     model.learn(32 * 8 * 2, callback=EnvMetricsCallback())
@@ -372,17 +372,17 @@ def test_a_robot_never_touches_or_senses_another_sub_envs_walls():
 
 
 def test_partial_reset_keeps_the_other_rows_goals_and_their_seeds():
-    venv = make_vec("WMRPointToPose-v1", 3)
+    venv = make_vec("WMRPointToPose-v2", 3)
     _, info0 = venv.reset(seed=0)
     goals = info0["goal"].copy()
     _, info = venv.reset(seed=5, options={"reset_mask": np.array([True, False, False])})
     np.testing.assert_array_equal(info["goal"][1:], goals[1:])  # not wiped by the reset entry
     assert info["_goal"].all()
-    single = gym.make("WMRPointToPose-v1")
+    single = gym.make("WMRPointToPose-v2")
     _, ref = single.reset(seed=5)
     np.testing.assert_array_equal(info["goal"][0], ref["goal"])  # row 0 from seed 5 + 0
     with pytest.raises(ValueError, match="first reset"):
-        make_vec("WMRPointToPose-v1", 2).reset(options={"reset_mask": np.array([True, False])})
+        make_vec("WMRPointToPose-v2", 2).reset(options={"reset_mask": np.array([True, False])})
 
 
 def test_noise_stream_is_not_sub_env_zeros_episode_stream():
@@ -417,7 +417,7 @@ def test_same_step_reset_rows_do_not_mix_two_episodes_in_info():
     ],
 )
 def test_one_rule_for_actions(bad):
-    env = gym.make("WMRPointToPose-v1").unwrapped
+    env = gym.make("WMRPointToPose-v2").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(bad)
@@ -436,11 +436,11 @@ def test_sb3_info_keys_must_be_scalar_entries():
     pytest.importorskip("stable_baselines3")
     from wmr_gym.sb3 import make_sb3_vec_env
 
-    venv = make_sb3_vec_env("WMRPointToPose-v1", 2, seed=0, info_keys=("pose",))
+    venv = make_sb3_vec_env("WMRPointToPose-v2", 2, seed=0, info_keys=("pose",))
     venv.reset()
     with pytest.raises(ValueError, match="pose"):
         venv.step(np.zeros((2, 2), dtype=np.float32))
-    ok = make_sb3_vec_env("WMRPointToPose-v1", 2, seed=0, info_keys=("cost", "collision"))
+    ok = make_sb3_vec_env("WMRPointToPose-v2", 2, seed=0, info_keys=("cost", "collision"))
     ok.reset()
     _, _, _, infos = ok.step(np.zeros((2, 2), dtype=np.float32))
     assert set(infos[0]) == {"cost", "collision"} and isinstance(infos[0]["cost"], float)

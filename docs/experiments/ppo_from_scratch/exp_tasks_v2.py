@@ -60,3 +60,9 @@ class WFBonus(WallFollowTask):
             bonus = xp.where(wide > 0, 1.0 * base * tight / xp.maximum(wide, 1e-9), 0.0)
         terms = {**res.terms, "precision": bonus}
         return StepResult(res.reward + bonus, terms, res.terminated, res.success)
+
+
+class P2PSkidS(P2PSkid):
+    """Skid penalty and a success bonus of 30 (not 10): with gamma 0.995, arriving sooner is
+    worth three times as much (speed, without a per-step penalty)."""
+    REWARD_WEIGHTS = {**P2PSkid.REWARD_WEIGHTS, "success": 30.0}
