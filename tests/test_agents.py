@@ -362,11 +362,14 @@ def test_statistics_of_another_shape_are_refused(tmp_path):
 
 
 def test_shipped_point_to_pose_policy_needs_its_statistics():
-    """The issue's silent failure: without its statistics the policy fails; with them it works."""
+    """The issue's silent failure: without its statistics the policy fails; with them it works.
+    (The behaviour-cloned policy of the v1 id, whose raw observations fail every time; the
+    from-scratch v2 policy, which reads only goal-relative fields of order 1, still reached
+    6 of seeds 1000-1009 without them, against 10 with them, when measured.)"""
     from wmr_gym.evaluation import run_episode
 
-    path = _shipped("WMRPointToPose-v2")
-    env = gym.make("WMRPointToPose-v2")
+    path = _shipped("WMRPointToPose-v1")
+    env = gym.make("WMRPointToPose-v1")
     seeds = (1000, 1001, 1002)  # the shipped evaluation's seeds: 99% success there
     normal = load_policy(path, env=env)
     raw = load_policy(path, env=env, normalize=False)

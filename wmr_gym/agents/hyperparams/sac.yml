@@ -48,7 +48,8 @@ WMRPointToPoseGoal-v1:
 # gSDE (use_sde) starting at std 0.2 (log_std_init -1.6), as PPO's: SAC's default unit std
 # explores at +/-30 N m. 16 robots per vector step, 1 gradient step per vector step (16 env
 # steps), 128x128 networks: ~1,000 timesteps/s on 2 cores here, 400k timesteps in ~6-7 min.
-# Results (one seed each): agents/README.md, "SAC from scratch".
+# Results (one seed each, on the v1 ids): agents/README.md, "SAC from scratch". The v2 entry
+# is the v1 entry's settings, not yet run on v2.
 WMRPointToPose-v2:
   n_envs: 16
   n_timesteps: !!float 4e5
