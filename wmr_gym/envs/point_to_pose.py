@@ -61,8 +61,8 @@ class WMRPointToPoseEnv(WMREnv):
 
     ## Version History
     * v2 (package 0.4.0): reward term ``skid`` (-5 per second of lateral skid). PPO from scratch
-      on -v1 peaked at 92-96% success and lost 5-25 points after, its failures mostly skids that
-      corrupted dead reckoning; observation, dynamics, episodes and success unchanged (a -v1
+      on -v1 peaked at 92-96% success and lost 5-25 points after; among its failures, skids
+      that corrupted dead reckoning (the others stopped just outside the tolerance); observation, dynamics, episodes and success unchanged (a -v1
       policy runs on -v2 as it did).
     * v1 (package 0.3.0): wall contacts resolved at the end of every physics step (a robot never
       ends one deeper than 5 mm in a wall; Chipmunk's bias velocity and warm-started impulses
