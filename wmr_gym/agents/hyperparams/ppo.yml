@@ -33,7 +33,7 @@ WMRWallFollow-v1:
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs: {}
 
-WMRPointToPose-v2:
+WMRPointToPose-v2: &point_to_pose
   n_envs: 128
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
@@ -54,23 +54,10 @@ WMRPointToPose-v2:
     'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
 
-WMRPointToPose-v1:
-  n_envs: 128
-  n_timesteps: !!float 3e6
-  policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
-  n_steps: 64
-  batch_size: 2048
-  n_epochs: 10
-  gamma: 0.995
-  gae_lambda: 0.95
-  learning_rate: lin_3e-4
-  ent_coef: 0.0
-  clip_range: 0.1
-  max_grad_norm: 0.5
+WMRPointToPose-v1:  # v2's settings; its own ObservationFields env id
+  <<: *point_to_pose
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]),
     features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
     features_extractor_kwargs=dict(env_id='WMRPointToPose-v1', fields=['goal_x_robot',
     'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
     'yaw_rate', 'last_action_left', 'last_action_right']))"
-  env_kwargs: {}

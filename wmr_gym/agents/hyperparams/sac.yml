@@ -50,7 +50,7 @@ WMRPointToPoseGoal-v1:
 # steps), 128x128 networks: ~1,000 timesteps/s on 2 cores here, 400k timesteps in ~6-7 min.
 # Results (one seed each, on the v1 ids): agents/README.md, "SAC from scratch". The v2 entry
 # is the v1 entry's settings, not yet run on v2.
-WMRPointToPose-v2:
+WMRPointToPose-v2: &point_to_pose
   n_envs: 16
   n_timesteps: !!float 4e5
   policy: 'MlpPolicy'
@@ -72,27 +72,13 @@ WMRPointToPose-v2:
     'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
 
-WMRPointToPose-v1:
-  n_envs: 16
-  n_timesteps: !!float 4e5
-  policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': False}"
-  buffer_size: 400000
-  batch_size: 256
-  learning_rate: !!float 3e-4
-  gamma: 0.995
-  tau: 0.01
-  ent_coef: 'auto'
-  train_freq: 1
-  gradient_steps: 1
-  learning_starts: 10000
-  use_sde: True
+WMRPointToPose-v1:  # v2's settings; its own ObservationFields env id
+  <<: *point_to_pose
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=[128, 128],
     features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
     features_extractor_kwargs=dict(env_id='WMRPointToPose-v1', fields=['goal_x_robot',
     'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
     'yaw_rate', 'last_action_left', 'last_action_right']))"
-  env_kwargs: {}
 
 WMRWallFollow-v1:
   n_envs: 16
