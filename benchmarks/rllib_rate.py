@@ -1,6 +1,6 @@
 """Ray RLlib PPO throughput at 1 and 2 env runners (agents.train_rllib's configuration):
 
-    python -m benchmarks.rllib_rate [--env WMRWallFollow-v1] [--runners 1 2] [--iterations 3]
+    python -m benchmarks.rllib_rate [--env WMRWallFollow-v2] [--runners 1 2] [--iterations 3]
         [--total-envs 128] [--json out.json]
 
 For each runner count, builds the PPO of ``agents.train_rllib`` (ppo.yml's batch of n_steps x
@@ -67,7 +67,7 @@ def measure(
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--env", default="WMRWallFollow-v1")
+    ap.add_argument("--env", default="WMRWallFollow-v2")
     ap.add_argument("--runners", type=int_at_least(1), nargs="+", default=[1, 2])
     ap.add_argument("--iterations", type=int_at_least(1), default=3, help="timed, after warm-up")
     ap.add_argument("--total-envs", type=int_at_least(1), default=128)

@@ -176,7 +176,7 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
         "-m",
         "agents.train",
         "--env",
-        "WMRWallFollow-v1",
+        "WMRWallFollow-v2",
         "--n-envs",
         "2",
         "-n",
@@ -194,7 +194,7 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
     proc = subprocess.Popen(
         cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    run = tmp_path / "ppo" / "WMRWallFollow-v1_1"
+    run = tmp_path / "ppo" / "WMRWallFollow-v2_1"
     try:
         # --checkpoint-minutes 0.02 (1.2 s): a wall-clock checkpoint comes although --save-freq
         # is never reached; interrupt once one is there (so training is well under way)
@@ -211,13 +211,13 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
             proc.communicate()
     assert proc.returncode == 130, err[-2000:]
     assert "interrupted" in err
-    assert (run / "WMRWallFollow-v1.zip").is_file()
-    assert (run / "WMRWallFollow-v1" / "vecnormalize.npz").is_file()
+    assert (run / "WMRWallFollow-v2.zip").is_file()
+    assert (run / "WMRWallFollow-v2" / "vecnormalize.npz").is_file()
     assert json.loads((run / "train_summary.json").read_text())["interrupted"] is True
-    load_policy(run / "WMRWallFollow-v1.zip", env="WMRWallFollow-v1")
+    load_policy(run / "WMRWallFollow-v2.zip", env="WMRWallFollow-v2")
     ckpts = sorted((run / "checkpoints").glob("model_*_steps.zip"))
     assert ckpts, "no wall-clock checkpoint within 120 s"
-    pol = load_policy(ckpts[-1], env="WMRWallFollow-v1")  # its statistics beside it
+    pol = load_policy(ckpts[-1], env="WMRWallFollow-v2")  # its statistics beside it
     assert pol.stats.source.endswith(
         ckpts[-1].stem.replace("model_", "model_vecnormalize_") + ".npz"
     )
@@ -355,7 +355,7 @@ def test_statistics_of_another_shape_are_refused(tmp_path):
 
     model = tmp_path / "WMRPointToPose-v2.zip"
     shutil.copyfile(_shipped("WMRPointToPose-v2"), model)
-    wf = load_npz(ROOT / "wmr_gym" / "pretrained" / "WMRWallFollow-v1.vecnormalize.npz")
+    wf = load_npz(ROOT / "wmr_gym" / "pretrained" / "WMRWallFollow-v2.vecnormalize.npz")
     save_npz(wf, tmp_path / "WMRPointToPose-v2.vecnormalize.npz")
     with pytest.raises(ModelLoadError, match=r"shape \(11,\).*\(16,\)"):
         load_policy(model)
@@ -574,7 +574,7 @@ def test_goal_policy_on_the_flat_env_sees_the_goal_envs_observations():
 
     flat, goal = gym.make("WMRPointToPose-v2"), gym.make(GOAL_ID)
     assert goal_counterpart(flat) == (GOAL_ID, PointToPoseGoalTask)
-    assert goal_counterpart(goal) is None and goal_counterpart(gym.make("WMRWallFollow-v1")) is None
+    assert goal_counterpart(goal) is None and goal_counterpart(gym.make("WMRWallFollow-v2")) is None
     inner = SimpleNamespace(stats=None, path="m.zip", model=None)
     adapter = GoalPolicyOnFlatEnv(
         inner, flat.unwrapped.observation_layout, PointToPoseGoalTask, GOAL_ID
@@ -629,14 +629,14 @@ def test_benchmark_runs_a_goal_policy_beside_the_flat_envs_controllers(goal_run,
     assert [e["steps"] for e in by[f"sb3:{model}"]] != [e["steps"] for e in by["baseline"]]
     # on the wall-following env the goal policy does not fit: a named error before any episode
     proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.compare", "--env", "WMRWallFollow-v1"]
+        [sys.executable, "-m", "benchmarks.compare", "--env", "WMRWallFollow-v2"]
         + ["--controller", f"sb3:{model}", "--episodes", "1", "--out", str(tmp_path / "x")],
         cwd=ROOT,
         capture_output=True,
         text=True,
         timeout=300,
     )
-    assert proc.returncode == 2 and "does not fit env WMRWallFollow-v1" in proc.stderr
+    assert proc.returncode == 2 and "does not fit env WMRWallFollow-v2" in proc.stderr
 
 
 def test_learning_curve_script_plots_a_runs_evaluations(goal_run, tmp_path):

@@ -135,7 +135,7 @@ def test_step_rate_script_reports_ratio_to_cartpole(tmp_path, capsys):
     argv = ["--steps", "50", "--rounds", "1", "--vector-n", "1", "3", "--vector-steps", "5"]
     out = step_rate.main([*argv, "--json", str(tmp_path / "s.json")])
     ids = [r["env"] for r in out["results"]]
-    assert ids[0] == "CartPole-v1" and "WMRWallFollow-v1" in ids
+    assert ids[0] == "CartPole-v1" and "WMRWallFollow-v2" in ids
     assert all(r["ratio_to_cartpole"] > 0 for r in out["results"])
     assert "x CartPole" in capsys.readouterr().out
     vec = {(r["env"], r["num_envs"]) for r in out["vector_results"]}

@@ -12,7 +12,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PRETRAINED = ROOT / "wmr_gym" / "pretrained"
 P2P = PRETRAINED / "WMRPointToPose-v2.zip"
-WF = PRETRAINED / "WMRWallFollow-v1.zip"
+WF = PRETRAINED / "WMRWallFollow-v2.zip"
 
 needs_pretrained = pytest.mark.skipif(
     not (P2P.is_file() and WF.is_file()), reason="no shipped policies"
@@ -73,7 +73,7 @@ def test_train_refuses_bad_arguments_before_writing_anything(tmp_path, args, nam
         (("-params", "no_such_key:1"), ["no_such_key"]),
         (("-params", "n_steps"), ["KEY:VALUE", "n_steps"]),
         (("--n-envs", "1", "-params", "n_steps:1"), ["n_steps * n_envs > 1"]),
-        (("--env", "CartPole-v1"), ["CartPole-v1", "WMRWallFollow-v1"]),
+        (("--env", "CartPole-v1"), ["CartPole-v1", "WMRWallFollow-v2"]),
         (("--bc-noise", "nan"), ["--bc-noise", "nan"]),
         (("--checkpoint-minutes", "0"), ["--checkpoint-minutes", "0"]),
         (("--eval-episodes", "0"), ["--eval-episodes", "0"]),
@@ -259,7 +259,7 @@ def test_evaluate_model_for_another_env_names_both_spaces():
     proc = run("agents.evaluate", WF, "--env", "WMRPointToPose-v2", "--episodes", "1")
     assert proc.returncode == 2, proc.stderr[-2000:]
     msg = last_line(proc)
-    assert "WMRWallFollow-v1.zip" in msg and "WMRPointToPose-v2" in msg
+    assert "WMRWallFollow-v2.zip" in msg and "WMRPointToPose-v2" in msg
     assert "shape=(11,)" in msg and "shape=(16,)" in msg, msg
     assert len(proc.stderr.strip().splitlines()) == 1  # one line, no traceback
 
@@ -269,10 +269,10 @@ def test_evaluate_model_for_another_env_names_both_spaces():
     [
         (("--controller", "baseline:fastest"), ["baseline:fastest", "baseline:uniform"]),
         (("--controller", "teleport"), ["teleport"]),
-        (("--env", "WMRWallFollow-v1", "--controller", "kanayama"), ["kanayama"]),
+        (("--env", "WMRWallFollow-v2", "--controller", "kanayama"), ["kanayama"]),
         (
-            ("--env", "WMRWallFollow-v1", "--controller", "baseline:time_optimal"),
-            ["baseline:time_optimal", "WMRWallFollow-v1"],
+            ("--env", "WMRWallFollow-v2", "--controller", "baseline:time_optimal"),
+            ["baseline:time_optimal", "WMRWallFollow-v2"],
         ),
         (("--seed", "-5"), ["--seed", "-5"]),
         (("--env-kwargs", "load:5"), ["--env-kwargs", "'load'", "load_mass_kg"]),
@@ -312,7 +312,7 @@ def test_benchmark_default_envs_skip_a_point_to_pose_only_controller_with_a_note
         ]
     )
     assert [(r["env"], r["controller"]) for r in rows] == [("WMRPointToPose-v2", "kanayama")]
-    assert "does not apply to WMRWallFollow-v1" in capsys.readouterr().err
+    assert "does not apply to WMRWallFollow-v2" in capsys.readouterr().err
 
 
 @needs_pretrained
@@ -326,7 +326,7 @@ def test_benchmark_sb3_model_goes_through_the_checked_loader(tmp_path, capsys):
     )
     assert code == 2 and lines == 1 and "shape=(11,)" in msg and "shape=(16,)" in msg, msg
     code, msg, _ = call(main, [*base, "--controller", f"sb3:{P2P}"], capsys)  # default: both envs
-    assert code == 2 and "WMRWallFollow-v1" in msg and "--env" in msg, msg
+    assert code == 2 and "WMRWallFollow-v2" in msg and "--env" in msg, msg
     bare = tmp_path / "m" / "WMRPointToPose-v2.zip"
     bare.parent.mkdir()
     shutil.copyfile(P2P, bare)

@@ -26,14 +26,14 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
         "results.csv",
         "episodes.json",
         "metrics.png",
-        "trajectories_WMRWallFollow-v1.png",
+        "trajectories_WMRWallFollow-v2.png",
         "trajectories_WMRPointToPose-v2.png",
     ):
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     res = json.loads((out / "results.json").read_text())
     assert {(r["env"], r["controller"]) for r in res} == {
-        ("WMRWallFollow-v1", "baseline"),
-        ("WMRWallFollow-v1", "user_controllers:GentleForward"),
+        ("WMRWallFollow-v2", "baseline"),
+        ("WMRWallFollow-v2", "user_controllers:GentleForward"),
         ("WMRPointToPose-v2", "baseline"),
         ("WMRPointToPose-v2", "user_controllers:GentleForward"),
     }
@@ -49,7 +49,7 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
     assert p2p["time_ratio_task_bound"] >= 1.0  # never faster than the bound
     # the thesis's plan driven at its own (slower) scaling: slower than that plan's optimum too
     assert p2p["time_ratio_plan"] >= 1.0 and p2p["bound_fallbacks"] == 0
-    wf = base["WMRWallFollow-v1"]
+    wf = base["WMRWallFollow-v2"]
     for key in (
         "tracking_error_rms_straight_m",
         "tracking_error_rms_corner_m",
@@ -61,7 +61,7 @@ def test_harness_two_episodes_per_env_writes_its_files(tmp_path):
     eps = json.loads((out / "episodes.json").read_text())
     assert len(eps) == 8 and {e["seed"] for e in eps} == {0, 1}
     for e in eps:
-        if e["env"] == "WMRWallFollow-v1":
+        if e["env"] == "WMRWallFollow-v2":
             for key in (
                 "tracking_error_rms_straight_m",
                 "tracking_error_rms_corner_m",
@@ -104,7 +104,7 @@ def test_bad_action_stops_with_the_controllers_name_and_keeps_results(tmp_path, 
         _run(
             tmp_path,
             "--env",
-            "WMRWallFollow-v1",
+            "WMRWallFollow-v2",
             "--controller",
             "baseline",
             "--controller",
@@ -216,10 +216,10 @@ def test_committed_benchmark_no_episode_beats_its_task_bound():
             assert r["time_ratio_task_bound_n"] == round(r["success_rate"] * r["episodes"])
     # the classical wall follower on the same seeds: no collision (at a corner or elsewhere),
     # <= 2 cm RMS on straight walls (mean over the episodes), both RMS split reported per episode
-    wf = next(r for r in rows if r["env"] == "WMRWallFollow-v1" and r["controller"] == "baseline")
+    wf = next(r for r in rows if r["env"] == "WMRWallFollow-v2" and r["controller"] == "baseline")
     assert wf["collision_rate"] == 0 and wf["corner_collision_rate"] == 0
     assert wf["success_rate"] == 1.0 and wf["tracking_error_rms_straight_m"] <= 0.02
-    wf_eps = [e for e in eps if e["env"] == "WMRWallFollow-v1" and e["controller"] == "baseline"]
+    wf_eps = [e for e in eps if e["env"] == "WMRWallFollow-v2" and e["controller"] == "baseline"]
     assert {e["seed"] for e in wf_eps} == set(range(20))
     assert all("tracking_error_rms_corner_m" in e for e in wf_eps)
 

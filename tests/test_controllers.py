@@ -97,14 +97,14 @@ def test_commanded_torque_is_what_inverse_dynamics_of_the_reference_needs_when_o
 
 @pytest.mark.parametrize("case", ["thesis_1", "thesis_2"])
 def test_wall_following_cases_converge(case):
-    env = gym.make("WMRWallFollow-v1", sensor_noise=0.0, max_episode_steps=1200)
+    env = gym.make("WMRWallFollow-v2", sensor_noise=0.0, max_episode_steps=1200)
     rec = run_episode(env, ThesisWallFollow.from_env(env), 0, options={"case": case})
     assert rec.success and not rec.collision
     assert rec.final_position_error_m < 0.1 and abs(rec.final_heading_error_deg) < 5
 
 
 def test_wall_following_random_rooms_with_noise():
-    env = gym.make("WMRWallFollow-v1")
+    env = gym.make("WMRWallFollow-v2")
     recs = [run_episode(env, ThesisWallFollow.from_env(env), s) for s in range(4)]
     assert summarize(recs)["success_rate"] >= 0.75
 
@@ -133,7 +133,7 @@ def test_controller_arguments_checked():
 def test_batched_predict_acts_as_one_controller_per_env():
     """Two episodes stepped side by side: the batched call (one state per env) commands
     exactly what a controller of its own commands in each, step after step."""
-    envs = [gym.make("WMRWallFollow-v1") for _ in range(2)]
+    envs = [gym.make("WMRWallFollow-v2") for _ in range(2)]
     obs = np.stack([e.reset(seed=s)[0] for e, s in zip(envs, (0, 1), strict=True)])
     batched = ThesisWallFollow.from_env(envs[0])
     own = [ThesisWallFollow.from_env(e) for e in envs]
@@ -201,7 +201,7 @@ def test_wall_follower_on_the_benchmark_seeds_never_collides_and_holds_two_cm():
     ran into the wall after a convex corner before the corner manoeuvre), default sonar
     noise, dropouts and outliers: every episode succeeds without touching a wall, and the
     straight-wall RMS (the benchmark's mean over episodes) is at most 2 cm."""
-    env = gym.make("WMRWallFollow-v1")
+    env = gym.make("WMRWallFollow-v2")
     recs = [run_episode(env, ThesisWallFollow.from_env(env), seed) for seed in range(20)]
     for rec in recs:
         assert rec.success and not rec.collision, rec.seed

@@ -29,7 +29,7 @@ def test_sb3_check_env(env_id):
 
 
 def test_string_entry_point_form():
-    env = gym.make("wmr_gym:WMRWallFollow-v1")
+    env = gym.make("wmr_gym:WMRWallFollow-v2")
     assert env.spec.max_episode_steps == 600
     env.reset(seed=1)
 
@@ -134,7 +134,7 @@ def test_info_contract_and_torque_mapping():
 )
 def test_bad_options_name_the_option(kwargs, name):
     with pytest.raises(ValueError, match=name):
-        gym.make("WMRWallFollow-v1", **kwargs)
+        gym.make("WMRWallFollow-v2", **kwargs)
 
 
 def test_bad_render_mode_named():
@@ -144,7 +144,7 @@ def test_bad_render_mode_named():
 
 def test_unknown_option_and_reset_option_are_errors():
     with pytest.raises(TypeError):
-        gym.make("WMRWallFollow-v1", load_kg=20.0)
+        gym.make("WMRWallFollow-v2", load_kg=20.0)
     env = gym.make("WMRPointToPose-v2")
     with pytest.raises(ValueError, match="colour"):
         env.reset(seed=0, options={"colour": "red"})
@@ -153,7 +153,7 @@ def test_unknown_option_and_reset_option_are_errors():
 
 
 def test_rates_declared_and_validated():
-    env = gym.make("WMRWallFollow-v1", physics_dt=0.005, control_dt=0.1)
+    env = gym.make("WMRWallFollow-v2", physics_dt=0.005, control_dt=0.1)
     assert env.unwrapped.metadata["physics_dt"] == 0.005
     assert env.unwrapped.metadata["control_dt"] == 0.1
     assert env.unwrapped.metadata["render_fps"] == 10
@@ -166,7 +166,7 @@ def test_thesis_cases_selectable():
     np.testing.assert_allclose(info["pose"], [0, 0, 0])
     np.testing.assert_allclose(info["goal"], [1.5, 7.0, math.pi / 2])
     assert info["params"]["load_mass_kg"] == 20.0
-    env = gym.make("WMRWallFollow-v1")
+    env = gym.make("WMRWallFollow-v2")
     _, info = env.reset(seed=0, options={"case": "thesis_2"})
     np.testing.assert_allclose(info["pose"], [5.0, 0.0, 0.0])
 
@@ -189,7 +189,7 @@ def test_command_latency_delays_torque():
 
 
 def test_collision_terminates_with_cost():
-    env = gym.make("WMRWallFollow-v1", sensor_noise=0.0)
+    env = gym.make("WMRWallFollow-v2", sensor_noise=0.0)
     env.reset(seed=0, options={"case": "thesis_1"})
     info = {}
     for _ in range(200):  # turn left into the wall at x = -1
@@ -201,7 +201,7 @@ def test_collision_terminates_with_cost():
 
 
 def test_rgb_array_shows_the_robot():
-    env = gym.make("WMRWallFollow-v1", render_mode="rgb_array")
+    env = gym.make("WMRWallFollow-v2", render_mode="rgb_array")
     env.reset(seed=0)
     img = env.render()
     assert img.shape == (640, 640, 3) and img.dtype == np.uint8
@@ -217,21 +217,21 @@ def test_reference_distance_reset_option():
 
 def test_sonar_parameters_are_options():
     env = gym.make(
-        "WMRWallFollow-v1", sonar={"n_rays": 9, "update_period_s": 0.05, "max_range_m": 6.0}
+        "WMRWallFollow-v2", sonar={"n_rays": 9, "update_period_s": 0.05, "max_range_m": 6.0}
     )
     env.reset(seed=0)
     specs = env.unwrapped.sonars.specs
     assert all(s.n_rays == 9 and s.update_period_s == 0.05 and s.max_range_m == 6.0 for s in specs)
     with pytest.raises(ValueError, match="colour"):
-        gym.make("WMRWallFollow-v1", sonar={"colour": 1})
+        gym.make("WMRWallFollow-v2", sonar={"colour": 1})
     with pytest.raises(ValueError, match="dropout_prob"):
-        gym.make("WMRWallFollow-v1", sonar={"dropout_prob": 2.0})
+        gym.make("WMRWallFollow-v2", sonar={"dropout_prob": 2.0})
 
 
 def test_reference_distance_option_places_the_start_at_that_distance():
     # the start is drawn for the reference distance asked for, so the reward's true distance
     # error and the sonars' estimate agree at reset (issue 12, item 5)
-    env = gym.make("WMRWallFollow-v1", sensor_noise=0.0)
+    env = gym.make("WMRWallFollow-v2", sensor_noise=0.0)
     lay = env.unwrapped.observation_layout
     agree = 0
     for seed in range(40):
@@ -248,7 +248,7 @@ def test_wall_follow_random_starts_never_touch_a_wall():
     contact: seed 197 collided with a zero action on its first step)."""
     from wmr_gym.tasks.wall_follow import START_CLEARANCE_M
 
-    venv = gym.make_vec("WMRWallFollow-v1", num_envs=64, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec("WMRWallFollow-v2", num_envs=64, vectorization_mode="vector_entry_point")
     for seed in (0, 64, 128, 192):
         venv.reset(seed=seed)
         sim = venv.unwrapped.sim
@@ -259,7 +259,7 @@ def test_wall_follow_random_starts_never_touch_a_wall():
 
 @pytest.mark.parametrize(
     "name, latest",
-    [("WMRWallFollow", "v1"), ("WMRPointToPose", "v2"), ("WMRPointToPoseGoal", "v1")],
+    [("WMRWallFollow", "v2"), ("WMRPointToPose", "v2"), ("WMRPointToPoseGoal", "v1")],
 )
 def test_v0_ids_point_to_the_latest_version(name, latest):
     """v1 changed the dynamics and observation bounds: asking for v0 is Gymnasium's error

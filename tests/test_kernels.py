@@ -161,7 +161,7 @@ def test_compiled_plant_step_equals_numpy_under_hard_torques(numpy_only):
 
 def test_vector_env_with_and_without_kernels_gives_the_same_rollout(numpy_only):
     def rollout():
-        venv = gym.make_vec("WMRWallFollow-v1", num_envs=6, vectorization_mode="vector_entry_point")
+        venv = gym.make_vec("WMRWallFollow-v2", num_envs=6, vectorization_mode="vector_entry_point")
         obs, _ = venv.reset(seed=11)
         rng = np.random.default_rng(0)
         seen = [obs]
@@ -178,7 +178,7 @@ def test_vector_env_with_and_without_kernels_gives_the_same_rollout(numpy_only):
     assert wmr_gym.ENV_IDS  # the ids are registered by the import above
 
 
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPose-v2"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v2", "WMRPointToPose-v2"])
 def test_single_env_with_and_without_kernels_gives_the_same_rollout(numpy_only, env_id):
     """One robot: the compiled sub-step and ray casts against the Python sub-step and pymunk's
     own ray queries (what the single env runs without numba), through wall contacts in the
@@ -202,4 +202,4 @@ def test_single_env_with_and_without_kernels_gives_the_same_rollout(numpy_only, 
     with numpy_only():
         ref, contacts = rollout()
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
-    assert contacts > 0 or env_id != "WMRWallFollow-v1"  # the wall follower's run hits walls
+    assert contacts > 0 or env_id != "WMRWallFollow-v2"  # the wall follower's run hits walls

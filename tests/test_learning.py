@@ -63,7 +63,7 @@ def test_observation_fields_name_what_is_wrong():
         ObservationFields(space, P2P, ["speed", "speed"])
     with pytest.raises(ValueError, match="non-empty"):
         ObservationFields(space, P2P, [])
-    wf_space = gym.make("WMRWallFollow-v1").observation_space
+    wf_space = gym.make("WMRWallFollow-v2").observation_space
     with pytest.raises(ValueError, match="shape"):
         ObservationFields(wf_space, P2P, ["speed"])  # another env's observations
 

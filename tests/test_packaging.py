@@ -65,7 +65,12 @@ def test_the_wheel_has_every_file_of_the_package_and_its_data(wheel):
     _, names, _ = wheel
     package = {f for f in tracked_files() if f.startswith("wmr_gym/")}
     assert package - set(names) == set()  # every tracked file of wmr_gym, data included
-    for env_id in ("WMRWallFollow-v1", "WMRPointToPose-v1", "WMRPointToPose-v2"):
+    for env_id in (
+        "WMRWallFollow-v1",
+        "WMRWallFollow-v2",
+        "WMRPointToPose-v1",
+        "WMRPointToPose-v2",
+    ):
         for suffix in (".zip", ".vecnormalize.npz", ".json"):
             assert f"wmr_gym/pretrained/{env_id}{suffix}" in names
     for algo in ("ppo", "sac"):
@@ -96,8 +101,13 @@ def test_the_cli_modules_are_the_packaged_ones():
 def test_pretrained_files_are_found_and_an_unknown_id_is_named():
     from wmr_gym import pretrained
 
-    assert pretrained.available() == ["WMRPointToPose-v1", "WMRPointToPose-v2", "WMRWallFollow-v1"]
-    path = pretrained.pretrained_path("WMRWallFollow-v1")
+    assert pretrained.available() == [
+        "WMRPointToPose-v1",
+        "WMRPointToPose-v2",
+        "WMRWallFollow-v1",
+        "WMRWallFollow-v2",
+    ]
+    path = pretrained.pretrained_path("WMRWallFollow-v2")
     assert path.is_file() and path.parent == Path(wmr_gym.__file__).resolve().parent / "pretrained"
     with pytest.raises(ValueError, match="env_id='CartPole-v1'.*WMRPointToPose-v1"):
         pretrained.pretrained_path("CartPole-v1")

@@ -276,7 +276,7 @@ def test_traction_option_is_validated():
 
     with pytest.raises(ValueError, match="traction"):
         BatchPlant(2, P, traction="ice")
-    for env_id in ("WMRPointToPose-v2", "WMRWallFollow-v1"):
+    for env_id in ("WMRPointToPose-v2", "WMRWallFollow-v2"):
         with pytest.raises(ValueError, match="traction.*'ice'"):
             gym.make(env_id, traction="ice")
     with pytest.raises(ValueError, match="traction"):

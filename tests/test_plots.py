@@ -48,13 +48,13 @@ def _walls_drawn(fig):
 
 
 def test_wall_following_png_draws_each_episodes_walls(tmp_path, figures):
-    records = _records("WMRWallFollow-v1", [0, 1, 2])
+    records = _records("WMRWallFollow-v2", [0, 1, 2])
     evaluate.plot_trajectories(
-        records, tmp_path / "t.png", "WMRWallFollow-v1: a_long_model_name.zip"
+        records, tmp_path / "t.png", "WMRWallFollow-v2: a_long_model_name.zip"
     )
     (fig,) = figures
     assert (tmp_path / "t.png").stat().st_size > 0
-    env = gym.make("WMRWallFollow-v1")
+    env = gym.make("WMRWallFollow-v2")
     for rec, ax in zip(records, [a for a in fig.axes if a.get_visible()], strict=True):
         env.reset(seed=rec.seed)
         walls = {tuple(map(tuple, w)) for w in env.unwrapped.world.walls}
@@ -97,7 +97,7 @@ def test_point_to_pose_png_draws_the_goals_and_one_panel(tmp_path, figures):
 def test_walls_of_another_episode_are_not_drawn(tmp_path, figures):
     """A record whose start is not what its seed gives (other env options) gets no walls."""
     evaluate.plot_trajectories(
-        _records("WMRWallFollow-v1", [0, 1], moved=True), tmp_path / "m.png", "x"
+        _records("WMRWallFollow-v2", [0, 1], moved=True), tmp_path / "m.png", "x"
     )
     (fig,) = figures
     assert _walls_drawn(fig) == []

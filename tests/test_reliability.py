@@ -90,7 +90,7 @@ def test_no_speed_gain_while_skidding_in_a_turn():
 
 
 # --- item 3: walls hold ----------------------------------------------------------------------
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPoseGoal-v1"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v2", "WMRPointToPoseGoal-v1"])
 def test_full_torque_into_walls_never_sinks_nor_leaves_the_room(env_id):
     """64 sub-envs x 400 control steps of bang-bang full torque per id (51,200 steps in all, at
     the default rates): wall following ends an episode at each crash; the goal task keeps
@@ -164,7 +164,7 @@ def test_an_overlap_is_undone_at_the_end_of_the_step():
 @pytest.mark.parametrize("dt", [0.025, 0.05, 0.1, 0.5, 1.0])
 def test_a_physics_step_the_contact_solver_cannot_resolve_is_refused(dt):
     with pytest.raises(ValueError, match=r"physics_dt.*through the wall.*physics_dt <= 0\.013"):
-        gym.make("WMRWallFollow-v1", physics_dt=dt, control_dt=dt)
+        gym.make("WMRWallFollow-v2", physics_dt=dt, control_dt=dt)
 
 
 def test_the_step_limit_follows_the_robot_the_options_allow():
@@ -198,7 +198,7 @@ def test_top_speed_and_reachable_rates_against_the_plant():
 
 
 def test_observation_rate_bounds_hold_for_the_options_or_are_refused():
-    for env_id in ("WMRWallFollow-v1", "WMRPointToPose-v2"):
+    for env_id in ("WMRWallFollow-v2", "WMRPointToPose-v2"):
         lay = gym.make(env_id).unwrapped.observation_layout
         for name in ("speed", "yaw_rate"):
             assert lay.high[lay[name]] == 100.0 and lay.low[lay[name]] == -100.0
@@ -217,7 +217,7 @@ def _drive_until_contact(env, seed, action):
     return False
 
 
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPoseGoal-v1"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v2", "WMRPointToPoseGoal-v1"])
 @pytest.mark.parametrize("how", ["deepcopy", "pickle"])
 def test_a_clone_made_in_contact_continues_exactly(env_id, how):
     clone = copy.deepcopy if how == "deepcopy" else (lambda e: pickle.loads(pickle.dumps(e)))
@@ -297,21 +297,21 @@ def test_a_vector_env_pickled_in_contact_continues_exactly():
 )
 def test_bad_make_options_are_value_errors_naming_them(kwargs, named):
     with pytest.raises(ValueError, match=named):
-        gym.make("WMRWallFollow-v1", **kwargs)
+        gym.make("WMRWallFollow-v2", **kwargs)
 
 
 @pytest.mark.parametrize(
     "env_id,options,named",
     [
-        ("WMRWallFollow-v1", {"start_pose": (1e6, 0.0, 0.0)}, "start_pose.*outside"),
-        ("WMRWallFollow-v1", {"start_pose": (0.5, 0.5, 0.0)}, "start_pose.*into the wall"),
-        ("WMRWallFollow-v1", {"case": "thesis_1", "start_pose": (-3, 0, 0)}, "behind the wall"),
-        ("WMRWallFollow-v1", {"case": "thesis_1", "start_pose": (-0.5, 0, 0)}, "into the wall"),
-        ("WMRWallFollow-v1", {"start_pose": "abc"}, "start_pose"),
-        ("WMRWallFollow-v1", {"start_pose": [[1, 2, 3]]}, "start_pose"),
-        ("WMRWallFollow-v1", {"start_pose": (1.0, True, 0.0)}, "start_pose"),
-        ("WMRWallFollow-v1", {"case": ["thesis_1"]}, "case"),
-        ("WMRWallFollow-v1", {"reference_distance_m": math.nan}, "reference_distance_m"),
+        ("WMRWallFollow-v2", {"start_pose": (1e6, 0.0, 0.0)}, "start_pose.*outside"),
+        ("WMRWallFollow-v2", {"start_pose": (0.5, 0.5, 0.0)}, "start_pose.*into the wall"),
+        ("WMRWallFollow-v2", {"case": "thesis_1", "start_pose": (-3, 0, 0)}, "behind the wall"),
+        ("WMRWallFollow-v2", {"case": "thesis_1", "start_pose": (-0.5, 0, 0)}, "into the wall"),
+        ("WMRWallFollow-v2", {"start_pose": "abc"}, "start_pose"),
+        ("WMRWallFollow-v2", {"start_pose": [[1, 2, 3]]}, "start_pose"),
+        ("WMRWallFollow-v2", {"start_pose": (1.0, True, 0.0)}, "start_pose"),
+        ("WMRWallFollow-v2", {"case": ["thesis_1"]}, "case"),
+        ("WMRWallFollow-v2", {"reference_distance_m": math.nan}, "reference_distance_m"),
         ("WMRPointToPose-v2", {"goal_pose": (14.0, 14.0, 0.7)}, "goal_pose.*into the wall"),
         ("WMRPointToPose-v2", {"start_pose": (20.0, 0.0, 0.0)}, "start_pose"),
     ],
@@ -323,7 +323,7 @@ def test_bad_reset_options_are_value_errors_naming_them(env_id, options, named):
 
 
 def test_good_poses_are_accepted():
-    gym.make("WMRWallFollow-v1").reset(
+    gym.make("WMRWallFollow-v2").reset(
         seed=0, options={"case": "thesis_1", "start_pose": (1.5, 0, 0)}
     )
     gym.make("WMRPointToPose-v2").reset(seed=0, options={"goal_pose": (14.0, 14.0, 0.0)})
@@ -417,14 +417,14 @@ def _hundred_steps_in_bounds(env, rng):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v2", "WMRPointToPoseGoal-v1"]),
+    env_id=st.sampled_from(["WMRWallFollow-v2", "WMRPointToPose-v2", "WMRPointToPoseGoal-v1"]),
     options=st.fixed_dictionaries({}, optional=_MAKE),
     sonar=st.one_of(st.none(), _SONAR),
     seed=st.integers(0, 2**16),
 )
 def test_make_options_property(env_id, options, sonar, seed):
     kw = dict(options)
-    if sonar is not None and env_id == "WMRWallFollow-v1":
+    if sonar is not None and env_id == "WMRWallFollow-v2":
         kw["sonar"] = sonar
     if "physics_dt" in kw:
         kw["control_dt"] = 0.05
@@ -444,7 +444,7 @@ _POSE = st.one_of(
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    env_id=st.sampled_from(["WMRWallFollow-v1", "WMRPointToPose-v2"]),
+    env_id=st.sampled_from(["WMRWallFollow-v2", "WMRPointToPose-v2"]),
     options=st.fixed_dictionaries(
         {},
         optional={
@@ -479,7 +479,7 @@ def test_reset_options_property(env_id, options, seed):
 )
 def test_actions_property(action):
     """Anything is either a ValueError about the action or a step with sane observations."""
-    env = gym.make("WMRWallFollow-v1")
+    env = gym.make("WMRWallFollow-v2")
     env.reset(seed=0)
     try:
         obs = env.step(action)[0]

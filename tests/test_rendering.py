@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_closing_one_human_env_leaves_the_other_drawing():
     # conftest sets SDL_VIDEODRIVER=dummy: a real display surface, no window on screen
     a = gym.make("WMRPointToPose-v2", render_mode="human")
-    b = gym.make("WMRWallFollow-v1", render_mode="human")
+    b = gym.make("WMRWallFollow-v2", render_mode="human")
     a.reset(seed=0)
     b.reset(seed=0)
     a.render()
@@ -82,7 +82,7 @@ from wmr_gym import rendering  # noqa: E402
 LIMIT = 30.0
 
 
-def _scene(env_id="WMRWallFollow-v1", **changes):
+def _scene(env_id="WMRWallFollow-v2", **changes):
     env = gym.make(env_id)
     env.reset(seed=0)
     scene = env.unwrapped.sim.scene(0)
@@ -141,7 +141,7 @@ def test_torque_bars_grow_with_the_torque_and_point_its_way(backend):
 
 
 def test_env_frames_show_the_motor_torques_the_info_reports():
-    env = gym.make("WMRWallFollow-v1", render_mode="rgb_array")
+    env = gym.make("WMRWallFollow-v2", render_mode="rgb_array")
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([0.8, -0.4], dtype=np.float32))
     left, right = info["motor_torque"]
@@ -245,7 +245,7 @@ def test_human_window_is_a_real_window_on_an_x_display(tmp_path):
 
 
 # --- the NumPy backend: rgb_array frames without pygame (issue 14, item 1) ---------------------
-@pytest.mark.parametrize("env_id", ["WMRWallFollow-v1", "WMRPointToPose-v2"])
+@pytest.mark.parametrize("env_id", ["WMRWallFollow-v2", "WMRPointToPose-v2"])
 def test_numpy_frames_show_what_pygame_frames_show(env_id):
     """The same scene by both backends: the same picture but for the lettering and line ends."""
     env = gym.make(env_id)
@@ -258,7 +258,7 @@ def test_numpy_frames_show_what_pygame_frames_show(env_id):
     b, r = _draw(scene, "numpy")
     assert r.backend == "numpy" and b.shape == a.shape and b.dtype == a.dtype == np.uint8
     assert np.mean(np.all(a == b, axis=-1)) > 0.97
-    task = rendering.WALL if env_id == "WMRWallFollow-v1" else rendering.GOAL
+    task = rendering.WALL if env_id == "WMRWallFollow-v2" else rendering.GOAL
     for colour in (rendering.BODY, rendering.TRUE_TRAIL, rendering.EST_TRAIL, task):
         ka, kb = (np.all(f == colour, axis=-1) for f in (a, b))
         assert ka.sum() > 50, colour  # the scene shows it
@@ -299,7 +299,7 @@ def test_without_pygame_the_envs_pass_check_env_with_its_render_check():
         "warnings.simplefilter('error')\n"
         "import gymnasium as gym, numpy as np, wmr_gym\n"
         "from gymnasium.utils.env_checker import check_env\n"
-        "for env_id in ('WMRWallFollow-v1', 'WMRPointToPose-v2'):\n"
+        "for env_id in ('WMRWallFollow-v2', 'WMRPointToPose-v2'):\n"
         "    env = gym.make(env_id, render_mode='rgb_array')\n"
         "    assert env.metadata['render_modes'] == ['rgb_array'], env.metadata\n"
         "    check_env(gym.make(env_id).unwrapped)\n"

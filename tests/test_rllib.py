@@ -18,8 +18,8 @@ SMALL = ["--train-batch-size", "256", "--minibatch-size", "128", "--num-epochs",
 
 
 def test_hyperparams_translate_from_the_sb3_entry():
-    hp = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRWallFollow-v1"))
-    raw = load_hyperparams("ppo", "WMRWallFollow-v1")
+    hp = train_rllib.translate_hyperparams(load_hyperparams("ppo", "WMRWallFollow-v2"))
+    raw = load_hyperparams("ppo", "WMRWallFollow-v2")
     assert hp["train_batch_size_per_learner"] == raw["n_steps"] * raw["n_envs"]
     assert hp["minibatch_size"] == raw["batch_size"]
     assert hp["gamma"] == raw["gamma"] and hp["lambda_"] == raw["gae_lambda"]
@@ -42,7 +42,7 @@ def test_hyperparams_rllib_cannot_take_are_named():
 
 
 def test_rllib_id_makes_workers_import_the_package():
-    assert train_rllib.rllib_id("WMRWallFollow-v1") == "wmr_gym:WMRWallFollow-v1"
+    assert train_rllib.rllib_id("WMRWallFollow-v2") == "wmr_gym:WMRWallFollow-v2"
     assert train_rllib.rllib_id("wmr_gym:WMRPointToPose-v2") == "wmr_gym:WMRPointToPose-v2"
 
 
@@ -50,9 +50,9 @@ def test_rllib_id_makes_workers_import_the_package():
     ("argv", "message"),
     [
         (["--env", "CartPole-v1"], "not a wmr_gym env"),
-        (["--env", "WMRWallFollow-v1", "--env-kwargs", "no_such_option:1"], "no_such_option"),
+        (["--env", "WMRWallFollow-v2", "--env-kwargs", "no_such_option:1"], "no_such_option"),
         (
-            ["--env", "WMRWallFollow-v1", "--minibatch-size", "999", "--train-batch-size", "8"],
+            ["--env", "WMRWallFollow-v2", "--minibatch-size", "999", "--train-batch-size", "8"],
             "minibatch",
         ),
     ],
@@ -90,10 +90,10 @@ def local_ray():
 @pytest.mark.slow
 def test_one_iteration_with_two_env_runners_as_a_user_runs_it(local_ray, tmp_path):
     rows = train_rllib.main(
-        ["--env", "WMRWallFollow-v1", "--iterations", "1", "--num-env-runners", "2"]
+        ["--env", "WMRWallFollow-v2", "--iterations", "1", "--num-env-runners", "2"]
         + ["--num-envs-per-env-runner", "2", "-f", str(tmp_path), *SMALL]
     )
-    run = tmp_path / "ppo_rllib" / "WMRWallFollow-v1_1"
+    run = tmp_path / "ppo_rllib" / "WMRWallFollow-v2_1"
     assert len(rows) == 1 and rows[0]["iteration"] == 1
     assert rows[0]["env_steps"] >= 256 and rows[0]["timesteps_per_s"] > 0
     lines = (run / "progress.jsonl").read_text().splitlines()

@@ -81,7 +81,7 @@ def test_same_actions_give_the_same_trajectories_as_single_envs(env_id):
 
 def _crash_options(env_id):
     # facing a wall from close by: full torque ends the episode by collision within steps
-    if env_id == "WMRWallFollow-v1":
+    if env_id == "WMRWallFollow-v2":
         return {"case": "thesis_1", "start_pose": (0.2, 0.0, np.pi)}
     return {"start_pose": (12.5, 0.0, 0.0), "goal_pose": (0.0, 0.0, 0.0)}
 
@@ -120,7 +120,7 @@ def test_truncation_after_max_episode_steps_then_reset():
 
 
 def test_same_step_autoreset_reports_final_observation():
-    env_id = "WMRWallFollow-v1"
+    env_id = "WMRWallFollow-v2"
     venv = make_vec(env_id, 2, autoreset_mode="SameStep")
     assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     venv.reset(seed=0, options=_crash_options(env_id))
@@ -183,7 +183,7 @@ def test_actions_checked():
 
 def test_render_rgb_array_one_frame_per_sub_env():
     pytest.importorskip("pygame")
-    venv = make_vec("WMRWallFollow-v1", 2, render_mode="rgb_array")
+    venv = make_vec("WMRWallFollow-v2", 2, render_mode="rgb_array")
     venv.reset(seed=0)
     venv.step(np.zeros((2, 2), dtype=np.float32))
     frames = venv.render()
@@ -214,10 +214,10 @@ def test_sb3_adapter_terminal_observation_and_seeding():
     pytest.importorskip("stable_baselines3")
     from wmr_gym.sb3 import make_sb3_vec_env
 
-    a = make_sb3_vec_env("WMRWallFollow-v1", 2, seed=3)
-    b = make_sb3_vec_env("WMRWallFollow-v1", 2, seed=3)
+    a = make_sb3_vec_env("WMRWallFollow-v2", 2, seed=3)
+    b = make_sb3_vec_env("WMRWallFollow-v2", 2, seed=3)
     np.testing.assert_array_equal(a.reset(), b.reset())
-    a.set_options(_crash_options("WMRWallFollow-v1"))
+    a.set_options(_crash_options("WMRWallFollow-v2"))
     obs = a.reset()
     for _ in range(40):
         obs, rew, done, infos = a.step(np.ones((2, 2), dtype=np.float32))
@@ -314,8 +314,8 @@ def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
 
     from wmr_gym.sb3 import EnvMetricsCallback, make_sb3_vec_env
 
-    venv = make_sb3_vec_env("WMRWallFollow-v1", 2, seed=0)
-    venv.set_options(_crash_options("WMRWallFollow-v1"))
+    venv = make_sb3_vec_env("WMRWallFollow-v2", 2, seed=0)
+    venv.set_options(_crash_options("WMRWallFollow-v2"))
     venv.reset()
     total = np.zeros(2)
     for _ in range(40):
@@ -358,7 +358,7 @@ def test_episode_metrics_sum_the_reward_terms_and_reach_the_logger():
 def test_a_robot_never_touches_or_senses_another_sub_envs_walls():
     # thesis_2 runs along one open wall: at full torque robot 0 leaves its 200 m region and
     # drives through where sub-env 1's walls stand; it must neither collide nor see them
-    venv = make_vec("WMRWallFollow-v1", 2, sensor_noise=0.0, max_episode_steps=None)
+    venv = make_vec("WMRWallFollow-v2", 2, sensor_noise=0.0, max_episode_steps=None)
     venv.reset(seed=0, options={"case": "thesis_2"})
     u = venv.unwrapped
     ahead = u.observation_layout["sonar_front"]
@@ -386,7 +386,7 @@ def test_partial_reset_keeps_the_other_rows_goals_and_their_seeds():
 
 
 def test_noise_stream_is_not_sub_env_zeros_episode_stream():
-    venv = make_vec("WMRWallFollow-v1", 2)
+    venv = make_vec("WMRWallFollow-v2", 2)
     venv.reset(seed=3)
     u = venv.unwrapped
     a = u.np_random.random(8)
@@ -395,8 +395,8 @@ def test_noise_stream_is_not_sub_env_zeros_episode_stream():
 
 
 def test_same_step_reset_rows_do_not_mix_two_episodes_in_info():
-    venv = make_vec("WMRWallFollow-v1", 2, autoreset_mode="SameStep")
-    venv.reset(seed=0, options=_crash_options("WMRWallFollow-v1"))
+    venv = make_vec("WMRWallFollow-v2", 2, autoreset_mode="SameStep")
+    venv.reset(seed=0, options=_crash_options("WMRWallFollow-v2"))
     for _ in range(40):
         *_, term, _, info = venv.step(np.ones((2, 2), dtype=np.float32))
         if term.any():

@@ -1,6 +1,6 @@
 """Stable-Baselines3 on the native vector env: :class:`SB3VecEnv` (needs ``stable-baselines3``).
 
-``make_sb3_vec_env("WMRWallFollow-v1", n_envs=64, seed=0)`` gives an SB3 ``VecEnv`` over one
+``make_sb3_vec_env("WMRWallFollow-v2", n_envs=64, seed=0)`` gives an SB3 ``VecEnv`` over one
 :class:`~wmr_gym.envs.vector.WMRVectorEnv` of 64 robots, ready for ``VecNormalize``,
 ``VecMonitor`` and ``PPO``/``SAC``. It speaks SB3's dialect: ``reset()`` returns observations
 only (the reset infos go to ``reset_infos``), sub-envs reset in the step that ends them (the
@@ -34,7 +34,13 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from .envs.vector import WMRVectorEnv
 
-__all__ = ["SB3VecEnv", "make_sb3_vec_env", "EnvMetricsCallback", "ObservationFields"]
+__all__ = [
+    "SB3VecEnv",
+    "make_sb3_vec_env",
+    "EnvMetricsCallback",
+    "RewardCurriculum",
+    "ObservationFields",
+]
 
 
 def _scalars(info: dict[str, Any], i: int) -> dict[str, Any]:
@@ -250,6 +256,76 @@ class EnvMetricsCallback(BaseCallback):
             vals = [e[key] for e in self.episodes if key in e]
             name = {"success": "success_rate", "collided": "collision_rate"}.get(key, key)
             self.logger.record(f"env/{name}", float(np.mean(vals)))
+
+
+class RewardCurriculum(BaseCallback):
+    """A reward curriculum: the training envs' reward terms named in ``hold`` are held at the
+    given weights for the first ``until_fraction`` of the run's timesteps, then put back to the
+    envs' own (their id's) weights for the rest. Evaluation envs are not touched, so the
+    evaluations score the registered reward throughout.
+
+    Wall following (``WMRWallFollow-v2``) holds its ``precision`` term at 0 for the first half:
+    from scratch, PPO with the term on from the start learned to creep (the term makes moving
+    while still far from the line worth less), while the same term switched on once the task is
+    solved tightened the straight-wall error from ~6 to ~2 cm. In rl-zoo3's hyperparameter
+    format (which rl-zoo3 and ``agents.train`` both read)::
+
+        callback:
+          - wmr_gym.sb3.RewardCurriculum:
+              hold: {precision: 0.0}
+              until_fraction: 0.5
+
+    The weights are set through the envs' ``set_reward_weights`` (single envs, the native
+    vector env, behind VecNormalize or not); ``curriculum/<term>`` logs the weight in use.
+    """
+
+    def __init__(
+        self, hold: dict[str, float], until_fraction: float = 0.5, verbose: int = 0
+    ) -> None:
+        super().__init__(verbose)
+        if not isinstance(hold, dict) or not hold:
+            raise ValueError(f"RewardCurriculum: hold must be a dict term -> weight, got {hold!r}")
+        f = until_fraction
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0.0 < f <= 1.0:
+            raise ValueError(f"RewardCurriculum: until_fraction must be in (0, 1], got {f!r}")
+        self.hold = dict(hold)
+        self.until_fraction = float(f)
+        self.own: dict[str, float] = {}
+        self.switch_at = 0
+        self.holding = False
+
+    def _set(self, weights: dict[str, float]) -> None:
+        self.training_env.env_method("set_reward_weights", weights)
+        for k, v in weights.items():
+            self.logger.record(f"curriculum/{k}", float(v))
+
+    def _on_training_start(self) -> None:
+        current = self.training_env.env_method("set_reward_weights")[0]
+        unknown = set(self.hold) - set(current)
+        if unknown:
+            raise ValueError(
+                f"RewardCurriculum: unknown reward term(s) {sorted(unknown)}; the env's: "
+                f"{sorted(current)}"
+            )
+        self.own = {k: current[k] for k in self.hold}
+        start = self.model.num_timesteps
+        total = self.model._total_timesteps  # this learn() call's end (SB3 sets it)
+        self.switch_at = start + int(round(self.until_fraction * (total - start)))
+        self._set(self.hold)
+        self.holding = True
+
+    def _on_step(self) -> bool:
+        if self.holding and self.num_timesteps >= self.switch_at:
+            self._set(self.own)
+            self.holding = False
+            if self.verbose:
+                print(f"RewardCurriculum: {self.own} from {self.num_timesteps} timesteps")
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.holding:  # (a run stopped early leaves the envs as their id makes them)
+            self._set(self.own)
+            self.holding = False
 
 
 class ObservationFields(BaseFeaturesExtractor):

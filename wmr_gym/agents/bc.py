@@ -19,6 +19,7 @@ import numpy as np
 
 EXPERTS = {
     "WMRWallFollow-v1": "ThesisWallFollow",
+    "WMRWallFollow-v2": "ThesisWallFollow",
     "WMRPointToPose-v1": "PolarPointToPose",
     "WMRPointToPose-v2": "PolarPointToPose",
 }

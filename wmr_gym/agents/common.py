@@ -241,11 +241,12 @@ MAKE_KWARGS = frozenset({"max_episode_steps"})
 def env_option_names(env_id: str) -> frozenset[str]:
     """Every option ``gym.make(env_id, ...)`` takes: the options of every wmr_gym env
     (:data:`wmr_gym.envs.core.COMMON_OPTIONS`: load, noise, randomisation, traction, ...), the
-    task's own (its constructor's keywords) and :data:`MAKE_KWARGS`."""
+    tasks' (:data:`wmr_gym.envs.base.TASK_OPTIONS`: ``reward_weights``), the task's own (its constructor's keywords) and :data:`MAKE_KWARGS`."""
     import inspect
 
     import gymnasium as gym
 
+    from wmr_gym.envs.base import TASK_OPTIONS
     from wmr_gym.envs.core import COMMON_OPTIONS
 
     name = env_id.split(":", 1)[1] if env_id.startswith("wmr_gym:") else env_id
@@ -262,7 +263,7 @@ def env_option_names(env_id: str) -> frozenset[str]:
         for p in list(inspect.signature(init).parameters.values())[2:]:  # (self, n, ...)
             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
                 own.add(p.name)
-    return frozenset(COMMON_OPTIONS | own | MAKE_KWARGS)
+    return frozenset(COMMON_OPTIONS | TASK_OPTIONS | own | MAKE_KWARGS)
 
 
 def env_kwarg(text: str) -> tuple[str, Any]:

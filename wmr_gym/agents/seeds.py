@@ -1,7 +1,7 @@
 """From-scratch training over several seeds, each final policy evaluated on held-out seeds, and
 the learning curves: the evidence that a hyperparameter file learns an env.
 
-    python -m agents.seeds --env WMRWallFollow-v1 WMRPointToPose-v2 --seeds 0 1 2 \\
+    python -m agents.seeds --env WMRWallFollow-v2 WMRPointToPose-v2 --seeds 0 1 2 \\
         [--algo ppo] [-f runs/seeds] [--out docs/seeds] [--episodes 100] [--eval-seed 1000]
         [--eval-freq 100000] [-n N] [--n-envs N] [-P] [-params KEY:VALUE ...]
 

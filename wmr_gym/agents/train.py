@@ -1,6 +1,6 @@
 """Train a PPO or SAC agent on a wmr_gym env (rl-zoo3 conventions, our own thin script).
 
-    python -m agents.train --env WMRWallFollow-v1 --algo ppo [--n-timesteps N] [--seed S]
+    python -m agents.train --env WMRWallFollow-v2 --algo ppo [--n-timesteps N] [--seed S]
         [--log-folder logs] [--vec-env native|dummy|subproc] [--trained-agent PATH]
     python -m agents.train --env WMRPointToPoseGoal-v1 --algo sac   # SAC + HER
         [-P/--progress | --no-progress] [-tb DIR] [--num-threads N] [--env-kwargs KEY:VALUE ...]
@@ -222,9 +222,9 @@ def check_hyperparams(
     def bad(key: str, what: str) -> HyperparameterError:
         return HyperparameterError(f"{origin.get(key, key)}: {key} must be {what}, got {hp[key]!r}")
 
-    unknown = set(hp) - set(checks) - RUN_KEYS
+    unknown = set(hp) - set(checks) - RUN_KEYS - {"callback"}
     if unknown:
-        return_keys = ", ".join(sorted(set(checks) | RUN_KEYS))
+        return_keys = ", ".join(sorted(set(checks) | RUN_KEYS | {"callback"}))
         key = sorted(unknown)[0]
         raise HyperparameterError(
             f"{origin.get(key, key)}: unknown {algo} hyperparameter(s) {sorted(unknown)}; "
@@ -283,6 +283,58 @@ def check_hyperparams(
     return hp["n_envs"], nt, env_kwargs, normalize, kwargs
 
 
+#: modules whose callbacks a hyperparameter file may name (rl-zoo3 imports any; we import
+#: only these)
+CALLBACK_MODULES = ("wmr_gym.", "stable_baselines3.")
+
+
+def make_callbacks(value: Any, where: str) -> list[Any]:
+    """The ``callback`` hyperparameter in rl-zoo3's format (a class path, or a list of class
+    paths and ``{class path: keyword arguments}``) as callback instances, or a
+    HyperparameterError naming ``where`` and the bad entry. Only classes of
+    :data:`CALLBACK_MODULES` are imported."""
+    import importlib
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    if value is None:
+        return []
+    entries = value if isinstance(value, list) else [value]
+    made = []
+    for entry in entries:
+        kwargs: Any = {}
+        name = entry
+        if isinstance(entry, dict):
+            if len(entry) != 1:
+                raise HyperparameterError(
+                    f"{where}: a callback entry must be one class path with its keyword "
+                    f"arguments, got {entry!r}"
+                )
+            ((name, kwargs),) = entry.items()
+            kwargs = {} if kwargs is None else kwargs
+        if not isinstance(name, str) or not name.startswith(CALLBACK_MODULES) or "." not in name:
+            raise HyperparameterError(
+                f"{where}: callback must name a class of {' or '.join(CALLBACK_MODULES)}, "
+                f"e.g. wmr_gym.sb3.RewardCurriculum, got {name!r}"
+            )
+        if not isinstance(kwargs, dict):
+            raise HyperparameterError(
+                f"{where}: callback {name}'s arguments must be a dict, got {kwargs!r}"
+            )
+        module, _, cls_name = name.rpartition(".")
+        try:
+            cls = getattr(importlib.import_module(module), cls_name)
+        except (ImportError, AttributeError) as e:
+            raise HyperparameterError(f"{where}: cannot find callback {name}: {e}") from None
+        if not (isinstance(cls, type) and issubclass(cls, BaseCallback)):
+            raise HyperparameterError(f"{where}: {name} is not an SB3 callback class")
+        try:
+            made.append(cls(**kwargs))
+        except (TypeError, ValueError) as e:
+            raise HyperparameterError(f"{where}: callback {name}({kwargs!r}): {e}") from None
+    return made
+
+
 def _check_replay_buffer(kwargs: dict, bad: Any) -> None:
     """SAC's replay buffer options (HerReplayBuffer's keywords; its needs that the file shows)."""
     her = kwargs.get("replay_buffer_class") == "HerReplayBuffer"
@@ -334,7 +386,7 @@ def build_parser() -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawTextHelpFormatter,
     )
-    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v1")
+    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v2")
     ap.add_argument(
         "--algo",
         default="ppo",
@@ -459,6 +511,7 @@ class Plan:
     normalize: Any
     algo_kwargs: dict[str, Any]
     info_keys: tuple[str, ...] = ()
+    callbacks: tuple[Any, ...] = ()  # the hyperparameters' own (rl-zoo3's callback key)
 
 
 def _algo_class(algo: str) -> Any:
@@ -579,6 +632,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
     except HyperparameterError as e:
         ap.error(str(e))
+    try:  # rl-zoo3's callback key: made now, so that a bad one fails before any run exists
+        hp_callbacks = make_callbacks(
+            parse_literal_or_keep(hp.get("callback")), origin.get("callback", "callback")
+        )
+    except HyperparameterError as e:
+        ap.error(str(e))
     if args.algo != "ppo":
         for flag, used in (
             ("--bc-transitions", args.bc_transitions > 0),
@@ -659,7 +718,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     try:
         return _train(
             Plan(
-                args, argv, hp, n_envs, n_timesteps, env_kwargs, normalize, algo_kwargs, info_keys
+                args,
+                argv,
+                hp,
+                n_envs,
+                n_timesteps,
+                env_kwargs,
+                normalize,
+                algo_kwargs,
+                info_keys,
+                tuple(hp_callbacks),
             ),
             run,
             started,
@@ -840,6 +908,7 @@ def _train(
         callbacks.append(EnvMetricsCallback())
     if bc_info:
         callbacks.append(make_actor_warmup(args.actor_warmup))
+    callbacks.extend(plan.callbacks)
     final = run / f"{args.env}.zip"
 
     def save() -> None:

@@ -1,7 +1,7 @@
 """Train PPO on Ray RLlib (new API stack), with env runners as Ray actors, on one machine or a
 Ray cluster of many, unchanged:
 
-    python -m agents.train_rllib --env WMRWallFollow-v1 [--num-env-runners 2]
+    python -m agents.train_rllib --env WMRWallFollow-v2 [--num-env-runners 2]
         [--num-envs-per-env-runner 64] [--iterations K | -n TIMESTEPS] [--address auto]
         [--seed S] [-f logs] [--env-kwargs KEY:VALUE ...]
 
@@ -329,7 +329,7 @@ class _StoreDict(argparse.Action):
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v1")
+    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRWallFollow-v2")
     ap.add_argument(
         "-n",
         "--n-timesteps",
@@ -407,6 +407,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     ignored = sorted(set(raw) - USED_KEYS)
     if ignored:
         print(f"note: ppo.yml keys with no RLlib translation, ignored: {', '.join(ignored)}")
+    if "callback" in raw:
+        print(
+            "note: callback names SB3 callbacks (e.g. wmr_gym.sb3.RewardCurriculum), which RLlib "
+            "does not run: the env's own reward weights apply from the start"
+        )
     if hp["norm_reward"]:
         print("note: norm_reward has no RLlib counterpart; rewards are not normalised")
     if hp.pop("lr_schedule_dropped"):

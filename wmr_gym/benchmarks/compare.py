@@ -1,7 +1,7 @@
 """Compare controllers with the thesis's baseline on the same seeded episodes.
 
     python -m benchmarks.compare [--episodes 20] [--out results/compare] [--seed 0]
-        [--env WMRWallFollow-v1 --env WMRPointToPose-v2] [--controller SPEC ...]
+        [--env WMRWallFollow-v2 --env WMRPointToPose-v2] [--controller SPEC ...]
 
 (also ``wmr-gym benchmark ...``). Every controller runs on every env over the same suite of
 seeds ``seed, seed + 1, ...``. A controller SPEC is one of:

@@ -164,7 +164,7 @@ WALL_FOLLOW_STEPS = 800  # at the default control rate (DEFAULT_CONTROL_DT), 40 
 
 
 def run_wall_follow(case: str, noise: float, n_steps: int = WALL_FOLLOW_STEPS):
-    env = gym.make("WMRWallFollow-v1", sensor_noise=noise, max_episode_steps=n_steps)
+    env = gym.make("WMRWallFollow-v2", sensor_noise=noise, max_episode_steps=n_steps)
     ctrl = ThesisWallFollow.from_env(env)
     obs, info = env.reset(seed=0, options={"case": case})
     state, d, h, poses = None, [], [], [info["pose"]]

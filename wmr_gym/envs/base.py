@@ -78,6 +78,8 @@ __all__ = [
     "GoalMethods",
     "resolve_task",
     "split_options",
+    "make_task",
+    "TASK_OPTIONS",
     "observation_row",
 ]
 
@@ -95,6 +97,25 @@ def resolve_task(task: type[Task] | str) -> type[Task]:
     if not (isinstance(cls, type) and issubclass(cls, Task)):
         raise ValueError(f"task must be a wmr_gym.tasks.Task subclass, got {task!r}")
     return cls
+
+
+#: options every task takes: ``reward_weights``, a dict term -> weight over the id's own
+#: (``info["reward_terms"]`` names the terms), for reward ablations
+TASK_OPTIONS = frozenset({"reward_weights"})
+
+
+def make_task(task_cls: type[Task], n: int, own: dict[str, Any]) -> Task:
+    """``task_cls(n, **own)``, then option ``reward_weights`` (if given) over its weights."""
+    own = dict(own)
+    weights = own.pop("reward_weights", None)
+    task = task_cls(n, **own)
+    if weights is not None:
+        if not isinstance(weights, dict):
+            raise ValueError(
+                f"option reward_weights must be a dict term -> weight, got {weights!r}"
+            )
+        task.set_reward_weights(weights)  # (its errors name option reward_weights)
+    return task
 
 
 def split_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -161,7 +182,7 @@ class WMREnv(RendererOwner, gym.Env):
         task_cls = resolve_task(task if task is not None else self.task_class)  # type: ignore[arg-type]
         common, own = split_options(options)
         self.config = EnvConfig.from_options(**common)
-        self.task = task_cls(1, **own)
+        self.task = make_task(task_cls, 1, own)
         self.sim = Sim(self.task, self.config, scalar=task_cls.scalar_ok)
         cfg = self.config
         self.metadata = {

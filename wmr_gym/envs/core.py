@@ -300,8 +300,9 @@ def check_rate_bounds(task: Task, config: EnvConfig) -> None:
 
 
 class RendererOwner:
-    """What the single and the vector env share for rendering: a pygame renderer made on
-    demand, closed on close, and left out of pickles (rebuilt after)."""
+    """What the single and the vector env share: for rendering, a pygame renderer made on
+    demand, closed on close, and left out of pickles (rebuilt after); and
+    :meth:`set_reward_weights`."""
 
     _renderer: Any = None
     render_mode: str | None
@@ -325,6 +326,15 @@ class RendererOwner:
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
+
+    def set_reward_weights(
+        self, weights: dict[str, float] | None = None, /, **more: float
+    ) -> dict[str, float]:
+        """Set the named reward terms' weights for every robot of this env, and return all the
+        weights (with no arguments, only return them): :meth:`wmr_gym.tasks.base.Task.set_reward_weights`.
+        ``info["reward_terms"]`` names the terms. For curricula; the registered ids' weights
+        are their constructor's."""
+        return self.sim.task.set_reward_weights(weights, **more)
 
 
 class Sim:

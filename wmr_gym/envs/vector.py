@@ -1,7 +1,7 @@
 """Native vector envs: N robots stepped together, on the same task code as the single env.
 
-``gym.make_vec("WMRWallFollow-v1", num_envs=256, vectorization_mode="vector_entry_point")``
-(or ``"WMRPointToPose-v1"``) returns a :class:`WMRVectorEnv`: a
+``gym.make_vec("WMRWallFollow-v2", num_envs=256, vectorization_mode="vector_entry_point")``
+(or ``"WMRPointToPose-v2"``) returns a :class:`WMRVectorEnv`: a
 ``gymnasium.vector.VectorEnv`` whose N sub-envs live in one pymunk ``Space``
 (:class:`~wmr_gym.plant.BatchPlant`), with dynamics, sensors, rewards and resets computed for
 all of them at once in NumPy. It follows Gymnasium 1.x's conventions:
@@ -43,7 +43,7 @@ from gymnasium.vector.utils import batch_space
 from ..tasks.base import Episode, Task
 from ..tasks.point_to_pose import PointToPoseTask
 from ..tasks.wall_follow import WallFollowTask
-from .base import GoalMethods, observation_row, resolve_task, split_options
+from .base import GoalMethods, make_task, observation_row, resolve_task, split_options
 from .core import DEFAULT_CONTROL_DT, DEFAULT_PHYSICS_DT, EnvConfig, RendererOwner, Sim
 
 __all__ = [
@@ -175,7 +175,7 @@ class WMRVectorEnv(RendererOwner, VectorEnv):
         self.render_mode = render_mode
         common, own = split_options(options)
         self.config = cfg = EnvConfig.from_options(**common)
-        self.task = task_cls(self.num_envs, **own)
+        self.task = make_task(task_cls, self.num_envs, own)
         self.sim = Sim(self.task, cfg, record_trails=render_mode is not None)
         self.metadata = {
             **type(self).metadata,
@@ -354,12 +354,12 @@ class WMRGoalVectorEnv(GoalMethods, WMRVectorEnv):
 
 
 class WMRWallFollowVectorEnv(WMRVectorEnv):
-    """``WMRWallFollow-v1`` for N robots (see :class:`~wmr_gym.envs.wall_follow.WMRWallFollowEnv`)."""
+    """``WMRWallFollow-v1``, ``-v2`` for N robots (see :class:`~wmr_gym.envs.wall_follow.WMRWallFollowEnv`)."""
 
     task_class = WallFollowTask
 
 
 class WMRPointToPoseVectorEnv(WMRVectorEnv):
-    """``WMRPointToPose-v1`` for N robots (see :class:`~wmr_gym.envs.point_to_pose.WMRPointToPoseEnv`)."""
+    """``WMRPointToPose-v1``, ``-v2`` for N robots (see :class:`~wmr_gym.envs.point_to_pose.WMRPointToPoseEnv`)."""
 
     task_class = PointToPoseTask

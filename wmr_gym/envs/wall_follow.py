@@ -1,4 +1,4 @@
-"""WMRWallFollow-v1: keep a reference distance from the wall on the left and drive along it."""
+"""WMRWallFollow-v2: keep a reference distance from the wall on the left and drive along it."""
 
 from __future__ import annotations
 
@@ -48,6 +48,10 @@ class WMRWallFollowEnv(WMREnv):
     * ``heading``: ``-|heading error| * control_dt`` (rad s, weight 0.2);
     * ``overspeed``: ``-max(0, v - 1.5 target_speed) * control_dt`` (weight 1);
     * ``torque``: ``-mean(action^2) * control_dt`` (weight 0.1);
+    * ``precision``: ``-min(|distance error|, 0.1 m)`` per metre of wall followed this step
+      (counted up to ``target_speed * control_dt``; weight ``precision_weight``, 10 per metre;
+      -v1: 0): charged per metre, not per second, so neither driving faster nor creeping
+      lowers it; it is what holds the line to a few cm on straight walls;
     * ``collision``: -10 on touching a wall (ends the episode);
     * ``success``: +10 when the goal is reached.
 
@@ -66,11 +70,16 @@ class WMRWallFollowEnv(WMREnv):
     ``reference_distance_m`` (1.5), ``target_speed_m_per_s`` (1.0), ``goal_progress_m`` (12.0),
     ``sonar_spacing_m`` (1.2), ``sonar`` (a dict of :class:`wmr_gym.sensors.SonarSpec` fields
     for all three sonars, e.g. ``{{"noise_std_m": 0.02, "update_period_s": 0.05, "n_rays": 9}}``;
-    ``sensor_noise`` then scales its noise rates), plus the options of :mod:`wmr_gym.envs.base` (load, torque limit,
+    ``sensor_noise`` then scales its noise rates), ``precision_weight`` (10; >= 0), plus the options of :mod:`wmr_gym.envs.base` (load, torque limit,
     wheel-radius mismatch, sensor noise, encoder resolution, latency, domain randomisation,
     rates).
 
     ## Version History
+    * v2 (package 0.5.0): reward term ``precision`` (above). PPO from scratch on -v1 settled
+      back to the line slowly after corners (straight-wall RMS 3.3-5.8 cm over three seeds);
+      ``agents/hyperparams/ppo.yml`` trains -v2 with the term held at 0 for the first half
+      (:class:`wmr_gym.sb3.RewardCurriculum`: on from the start, PPO learned to creep).
+      Observation, dynamics, episodes and success as v1.
     * v1 (package 0.3.0): wall contacts resolved at the end of every physics step (a robot never
       ends one deeper than 5 mm in a wall; Chipmunk's bias velocity and warm-started impulses
       off); second-order integration (midpoint velocities, trapezoidal poses); a skidding

@@ -7,8 +7,8 @@ extra (stable-baselines3, torch)::
 
     from wmr_gym.pretrained import load_pretrained, pretrained_path
 
-    pretrained_path("WMRWallFollow-v1")        # .../wmr_gym/pretrained/WMRWallFollow-v1.zip
-    policy = load_pretrained("WMRWallFollow-v1")  # wmr_gym.agents.policy.SB3Policy
+    pretrained_path("WMRWallFollow-v2")        # .../wmr_gym/pretrained/WMRWallFollow-v2.zip
+    policy = load_pretrained("WMRWallFollow-v2")  # wmr_gym.agents.policy.SB3Policy
     action, _ = policy.predict(obs, deterministic=True)
 """
 

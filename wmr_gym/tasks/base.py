@@ -270,6 +270,29 @@ class Task(ABC):
         self.n = int(n)
         self.reward_weights: dict[str, float] = dict(self.REWARD_WEIGHTS)
 
+    def set_reward_weights(
+        self, weights: Mapping[str, float] | None = None, /, **more: float
+    ) -> dict[str, float]:
+        """Set the named reward terms' weights (a mapping, keywords, or both; each finite, in
+        [0, 1e3]; a term's sign is fixed by the task) and return every term's weight; called
+        with nothing, only returns them. A curriculum (e.g. :class:`wmr_gym.sb3.RewardCurriculum`)
+        changes them during training; an unknown term is a ``ValueError`` naming it and the
+        known ones."""
+        if weights is not None and not isinstance(weights, Mapping):
+            raise ValueError(f"reward_weights must be a dict term -> weight, got {weights!r}")
+        weights = {**(weights or {}), **more}
+        unknown = set(weights) - set(self.reward_weights)
+        if unknown:
+            raise ValueError(
+                f"reward_weights: unknown reward term(s) {sorted(unknown)}; "
+                f"known: {sorted(self.reward_weights)}"
+            )
+        checked = {
+            k: finite_option(f"reward_weights[{k!r}]", v, 0.0, 1e3) for k, v in weights.items()
+        }
+        self.reward_weights.update(checked)
+        return dict(self.reward_weights)
+
     # --- episode --------------------------------------------------------------------------------
     def bind_robot(self, params: RobotParams) -> None:
         """Called once by the Sim with the robot's nominal parameters (its body size), before

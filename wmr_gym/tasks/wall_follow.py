@@ -57,6 +57,14 @@ MAX_SONAR_RAYS = 64
 #: Gap (m) a random start leaves at least between the body and the followed wall (v1; v0 could
 #: start touching it, e.g. seed 197).
 START_CLEARANCE_M = 0.05
+#: the ``precision`` term's weight: reward per metre of wall followed (counted up to the target
+#: speed) per metre of distance error, the error capped at PRECISION_CAP_M (the -v2 default of
+#: option ``precision_weight``; -v1 has 0). With the ``distance`` term alone, PPO from scratch
+#: settles back to the line slowly after a corner (straight-wall RMS 3-6 cm). Charged per
+#: metre, not per second, so that neither driving faster nor creeping lowers it
+PRECISION_WEIGHT = 10.0
+#: the distance error (m) beyond which the ``precision`` term stops growing
+PRECISION_CAP_M = 0.1
 
 
 def check_sonar_option(values: dict[str, Any]) -> dict[str, Any]:
@@ -126,6 +134,7 @@ class WallFollowTask(Task):
         "heading": 0.2,
         "overspeed": 1.0,
         "torque": 0.1,
+        "precision": PRECISION_WEIGHT,  # -v2 (option precision_weight; -v1: 0)
         "collision": 10.0,
         "success": 10.0,
     }
@@ -143,8 +152,12 @@ class WallFollowTask(Task):
         goal_progress_m: float = 12.0,
         sonar_spacing_m: float = 1.2,
         sonar: dict[str, Any] | None = None,
+        precision_weight: float = PRECISION_WEIGHT,
     ) -> None:
         super().__init__(n)
+        self.reward_weights["precision"] = finite_option(
+            "precision_weight", precision_weight, 0.0, 1e3
+        )
         # every sonar parameter (noise, dropouts, random readings, rays, ranges, incidence,
         # update period) can be set for all three sonars; checked here, once
         if sonar is not None and not isinstance(sonar, dict):
@@ -319,6 +332,9 @@ class WallFollowTask(Task):
             "heading": -wt["heading"] * abs(e_th) * dt,
             "overspeed": -wt["overspeed"] * xp.maximum(0.0, v - 1.5 * self.target_speed) * dt,
             "torque": -wt["torque"] * ((a0 * a0 + a1 * a1) / 2) * dt,
+            "precision": -wt["precision"]
+            * xp.minimum(abs(e_d), PRECISION_CAP_M)
+            * xp.clip(ds, 0.0, self.target_speed * dt),
             "collision": xp.where(contact, -wt["collision"], 0.0),
             "success": xp.where(success, wt["success"], 0.0),
         }

@@ -16,7 +16,7 @@
 #   the same settings on -v2 did not (agents/README.md; the -v1 entry stays for its runs);
 # 128 envs x 64 steps per rollout (8192 samples, 4 minibatches of 2048, 10 epochs): sized for
 # the native vector env (agents.train --vec-env native, the default).
-WMRWallFollow-v1:
+WMRWallFollow-v1: &wall_follow
   n_envs: 128
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
@@ -32,6 +32,15 @@ WMRWallFollow-v1:
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs: {}
+
+WMRWallFollow-v2:
+  <<: *wall_follow
+  # the precision term held at 0 for the first half (wmr_gym.sb3.RewardCurriculum): on from
+  # the start, PPO learned to creep; once the task is learned it tightens the line
+  callback:
+    - wmr_gym.sb3.RewardCurriculum:
+        hold: {precision: 0.0}
+        until_fraction: 0.5
 
 WMRPointToPose-v2: &point_to_pose
   n_envs: 128

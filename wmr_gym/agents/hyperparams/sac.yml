@@ -80,7 +80,7 @@ WMRPointToPose-v1:  # v2's settings; its own ObservationFields env id
     'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
     'yaw_rate', 'last_action_left', 'last_action_right']))"
 
-WMRWallFollow-v1:
+WMRWallFollow-v1: &wall_follow
   n_envs: 16
   n_timesteps: !!float 4e5
   policy: 'MlpPolicy'
@@ -97,3 +97,10 @@ WMRWallFollow-v1:
   use_sde: True
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=[128, 128])"
   env_kwargs: {}
+
+WMRWallFollow-v2:  # v1's settings, with PPO's curriculum: the precision term held at 0 for the first half
+  <<: *wall_follow
+  callback:
+    - wmr_gym.sb3.RewardCurriculum:
+        hold: {precision: 0.0}
+        until_fraction: 0.5
