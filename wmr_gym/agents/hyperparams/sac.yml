@@ -48,8 +48,9 @@ WMRPointToPoseGoal-v1:
 # gSDE (use_sde) starting at std 0.2 (log_std_init -1.6), as PPO's: SAC's default unit std
 # explores at +/-30 N m. 16 robots per vector step, 1 gradient step per vector step (16 env
 # steps), 128x128 networks: ~1,000 timesteps/s on 2 cores here, 400k timesteps in ~6-7 min.
-# Results (one seed each, on the v1 ids): agents/README.md, "SAC from scratch". The v2 entry
-# is the v1 entry's settings, not yet run on v2.
+# Results (one seed each on the v1 ids, three seeds each on the v2 ids, 400k timesteps):
+# agents/README.md, "SAC from scratch": not learned in that budget (v2: 0-2% wall following,
+# 0-4% point to pose). The v2 entries are the v1 entries' settings.
 WMRPointToPose-v2: &point_to_pose
   n_envs: 16
   n_timesteps: !!float 4e5
