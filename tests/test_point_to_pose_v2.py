@@ -78,24 +78,6 @@ def test_skid_weight_bad_values_are_named(bad):
 
 
 def test_shipped_v2_policy_is_from_scratch_and_acts_as_recorded():
-    import json
+    from shipped_records import check_from_scratch_record
 
-    from wmr_gym.evaluation import run_episode
-    from wmr_gym.pretrained import PRETRAINED_DIR, load_pretrained
-
-    rec = json.loads((PRETRAINED_DIR / "WMRPointToPose-v2.json").read_text())
-    # issue 10's record: no demonstrations, >= 95% over 100 seeds disjoint from training
-    # (training envs are seeded 0..n_envs-1, the evaluation callback 10000..), its wall time
-    assert rec["env"] == "WMRPointToPose-v2" and rec["demonstrations"] is False
-    assert "--bc-transitions" not in rec["command"] and "-i " not in rec["command"]
-    ev = rec["evaluation"]
-    assert ev["episodes"] == 100 and ev["success_rate"] >= 0.95
-    assert rec["eval_seed"] >= rec["n_envs"] and rec["eval_seed"] + 100 <= 10000
-    assert 0 < rec["wall_time_s"] < 15 * 60
-    # the shipped model and statistics act as recorded: the same 100 held-out seeds again
-    # (deterministic policy, seeded episodes: the same outcomes)
-    pol = load_pretrained("WMRPointToPose-v2")
-    env = gym.make("WMRPointToPose-v2")
-    seeds = range(rec["eval_seed"], rec["eval_seed"] + ev["episodes"])
-    wins = sum(run_episode(env, pol, s).success for s in seeds)
-    assert wins / ev["episodes"] == ev["success_rate"]
+    check_from_scratch_record("WMRPointToPose-v2")

@@ -279,28 +279,12 @@ def test_reward_weights_option_sets_weights_and_names_bad_input():
 
 
 def test_shipped_v2_policy_is_from_scratch_holds_the_line_and_acts_as_recorded():
-    import json
+    from shipped_records import check_from_scratch_record
 
-    from wmr_gym.evaluation import run_episode
-    from wmr_gym.pretrained import PRETRAINED_DIR, load_pretrained
-
-    rec = json.loads((PRETRAINED_DIR / "WMRWallFollow-v2.json").read_text())
-    # issue 10's record: no demonstrations, >= 95% over 100 seeds disjoint from training
-    # (training envs are seeded 0..n_envs-1, the evaluation callback 10000..), its wall time;
-    # item 2: straight-wall RMS <= 3 cm, no collisions
-    assert rec["env"] == "WMRWallFollow-v2" and rec["demonstrations"] is False
-    assert "--bc-transitions" not in rec["command"] and "-i " not in rec["command"]
+    rec, episodes = check_from_scratch_record("WMRWallFollow-v2")
+    # issue 10 item 2: straight-wall RMS <= 3 cm, no collisions (recorded and re-run)
     ev = rec["evaluation"]
-    assert ev["episodes"] == 100 and ev["success_rate"] >= 0.95
     assert ev["tracking_error_rms_straight_m"] <= 0.03 and ev["collision_rate"] == 0.0
-    assert rec["eval_seed"] >= rec["n_envs"] and rec["eval_seed"] + 100 <= 10000
-    assert 0 < rec["wall_time_s"] < 15 * 60
-    # the shipped model and statistics act as recorded on the same 100 held-out seeds
-    pol = load_pretrained("WMRWallFollow-v2")
-    env = gym.make("WMRWallFollow-v2")
-    seeds = range(rec["eval_seed"], rec["eval_seed"] + ev["episodes"])
-    recs = [run_episode(env, pol, s) for s in seeds]
-    assert sum(r.success for r in recs) / ev["episodes"] == ev["success_rate"]
-    assert not any(r.collision for r in recs)
-    rms = [r.tracking_error_rms_straight_m for r in recs]
+    assert not any(e.collision for e in episodes)
+    rms = [e.tracking_error_rms_straight_m for e in episodes]
     assert float(np.nanmean(rms)) == pytest.approx(ev["tracking_error_rms_straight_m"], rel=1e-9)

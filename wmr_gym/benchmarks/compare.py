@@ -548,7 +548,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     print(markdown(rows))
     print(
         "\nx task bound: time to goal over the fastest time-optimal plan of the families "
-        "(torque limit and tyre grip, rest to rest at the exact goal pose; excludes settling, the "
+        "(torque limit and the driven wheels' lateral grip, not their grip along the wheel; rest to rest "
+        "at the exact goal pose; excludes settling, the "
         "20 Hz control period and the success tolerance); x own plan: over the time-optimal time "
         "of the plan the controller drove. (n): a mean over n < all episodes ("
         + "; ".join(f"{k}: {v}" for k, v in OVER.items() if "time" in k)
