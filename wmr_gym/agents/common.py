@@ -240,8 +240,9 @@ MAKE_KWARGS = frozenset({"max_episode_steps"})
 
 def env_option_names(env_id: str) -> frozenset[str]:
     """Every option ``gym.make(env_id, ...)`` takes: the options of every wmr_gym env
-    (:data:`wmr_gym.envs.core.COMMON_OPTIONS`: load, noise, randomisation, traction, ...), the
-    tasks' (:data:`wmr_gym.envs.base.TASK_OPTIONS`: ``reward_weights``), the task's own (its constructor's keywords) and :data:`MAKE_KWARGS`."""
+    (:data:`wmr_gym.envs.core.COMMON_OPTIONS`: load, noise, randomisation, traction, ...),
+    every task's (:data:`wmr_gym.envs.base.TASK_OPTIONS`: ``reward_weights``), the task's own
+    (its constructor's keywords) and :data:`MAKE_KWARGS`."""
     import inspect
 
     import gymnasium as gym
