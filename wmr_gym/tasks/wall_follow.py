@@ -326,15 +326,16 @@ class WallFollowTask(Task):
         with np.errstate(invalid="ignore"):
             reached = xp.where(thesis, y >= goal_y, progress >= self.goal_progress_m)
         success = reached & (abs(e_d) < 0.1) & (abs(e_th) < math.radians(5)) & ~contact
+        followed = xp.minimum(ds, self.target_speed * dt)  # metres followed, up to the target speed
         terms = {
-            "progress": wt["progress"] * xp.minimum(ds, self.target_speed * dt) * on_line,
+            "progress": wt["progress"] * followed * on_line,
             "distance": -wt["distance"] * abs(e_d) * dt,
             "heading": -wt["heading"] * abs(e_th) * dt,
             "overspeed": -wt["overspeed"] * xp.maximum(0.0, v - 1.5 * self.target_speed) * dt,
             "torque": -wt["torque"] * ((a0 * a0 + a1 * a1) / 2) * dt,
             "precision": -wt["precision"]
             * xp.minimum(abs(e_d), PRECISION_CAP_M)
-            * xp.clip(ds, 0.0, self.target_speed * dt),
+            * xp.maximum(followed, 0.0),
             "collision": xp.where(contact, -wt["collision"], 0.0),
             "success": xp.where(success, wt["success"], 0.0),
         }
