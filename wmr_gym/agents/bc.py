@@ -12,10 +12,13 @@ the first PPO updates so that the critic can catch up before the policy moves.
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 import numpy as np
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 EXPERTS = {
     "WMRWallFollow-v1": "ThesisWallFollow",
@@ -41,6 +44,8 @@ def collect(
     env = gym.make(env_id, **env_kwargs)
     cls = getattr(ctl, EXPERTS[env_id])
     rng = np.random.default_rng(seed)
+    obs_buf: list[np.ndarray]
+    act_buf: list[np.ndarray]
     obs_buf, act_buf = [], []
     episodes = successes = 0
     ep = 0
@@ -93,9 +98,10 @@ def pretrain(
     from stable_baselines3.common.vec_env import VecNormalize
 
     if isinstance(venv, VecNormalize) and venv.norm_obs:
-        venv.obs_rms.mean = obs.mean(0).astype(np.float64)
-        venv.obs_rms.var = obs.var(0).astype(np.float64) + 1e-8
-        venv.obs_rms.count = float(len(obs))
+        obs_rms = cast("RunningMeanStd", venv.obs_rms)  # flat observations: one RunningMeanStd
+        obs_rms.mean = obs.mean(0).astype(np.float64)
+        obs_rms.var = obs.var(0).astype(np.float64) + 1e-8
+        obs_rms.count = float(len(obs))
         x = venv.normalize_obs(obs)
     else:
         x = obs

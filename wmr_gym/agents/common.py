@@ -8,7 +8,7 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, cast
 
 import yaml
 
@@ -247,13 +247,13 @@ def env_option_names(env_id: str) -> frozenset[str]:
 
     import gymnasium as gym
 
-    from wmr_gym.envs.base import TASK_OPTIONS
+    from wmr_gym.envs.base import TASK_OPTIONS, WMREnv
     from wmr_gym.envs.core import COMMON_OPTIONS
 
     name = env_id.split(":", 1)[1] if env_id.startswith("wmr_gym:") else env_id
     env = gym.make(name)
     try:
-        task_cls = type(env.unwrapped.task)
+        task_cls = type(cast(WMREnv, env.unwrapped).task)
     finally:
         env.close()
     own: set[str] = set()

@@ -25,7 +25,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 
@@ -43,6 +43,11 @@ from .common import (
 from .normalization import find_stats
 from .policy import ModelLoadError, load_policy
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from wmr_gym.envs.base import WMREnv
+
 
 def write_gif(env_id: str, policy, seed: int, path: Path, env_kwargs: dict | None = None) -> None:
     import imageio.v2 as imageio
@@ -58,7 +63,9 @@ def write_gif(env_id: str, policy, seed: int, path: Path, env_kwargs: dict | Non
         if term or trunc:
             break
     env.close()
-    imageio.mimsave(path, frames[::2], duration=2 * env.unwrapped.control_dt, loop=0)
+    # render_mode="rgb_array": every frame is an RGB array
+    frames_rgb = cast("list[ArrayLike]", frames[::2])
+    imageio.mimsave(path, frames_rgb, duration=2 * cast("WMREnv", env.unwrapped).control_dt, loop=0)
 
 
 def _scenery(records, env_kwargs: dict | None) -> list:
@@ -150,7 +157,7 @@ def plot_trajectories(records, path: Path, title: str, env_kwargs: dict | None =
         "reference line": any(sc and sc[1] for sc in scenery),
     }
     kinds["goal pose (arrow)"] = any(sc and sc[2] is not None for sc in scenery)
-    handles = [h for h in handles if kinds.get(h.get_label(), True)]
+    handles = [h for h in handles if kinds.get(cast(str, h.get_label()), True)]
     n_ok = sum(r.success for r in records)
     head = f"{title}\n{n_ok} of {len(records)} episodes successful"
     if not shared:

@@ -56,7 +56,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import yaml
 
@@ -849,7 +849,8 @@ def _train(
 
         def _on_step(self) -> bool:
             if normalize and self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-                self.eval_env.obs_rms = venv.obs_rms
+                # normalize: eval_env is the VecNormalize made above
+                cast(VecNormalize, self.eval_env).obs_rms = venv.obs_rms
             return super()._on_step()
 
     class SaveBestNorm(BaseCallback):

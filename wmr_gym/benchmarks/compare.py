@@ -49,7 +49,7 @@ import platform
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 
@@ -64,6 +64,10 @@ from wmr_gym.evaluation import (
     task_bound_for,
 )
 from wmr_gym.pretrained import PRETRAINED_DIR as PRETRAINED
+
+if TYPE_CHECKING:
+    from wmr_gym.envs.base import WMREnv
+    from wmr_gym.tasks.wall_follow import WallFollowTask
 
 DEFAULT_CONTROLLERS = ("baseline", "baseline:uniform", "baseline:time_optimal", "kanayama", "ppo")
 
@@ -295,7 +299,7 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
         allxy = np.concatenate(pts) if pts else np.zeros((1, 2))
         if goal is not None:
             allxy = np.vstack([allxy, np.asarray(goal[:2])[None]])
-        ref_line = ()
+        ref_line: tuple[tuple[float, float], ...] = ()
         if world.follow_path and ref_m is not None:  # wall following: the reference line
             from wmr_gym.world import offset_polyline
 
@@ -490,7 +494,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         if (env_id, seed) not in bounds:
                             _, info = env.reset(seed=seed)
                             bounds[(env_id, seed)] = task_bound_for(
-                                env.unwrapped.params, info["pose"], info["goal"]
+                                cast("WMREnv", env.unwrapped).params, info["pose"], info["goal"]
                             )
                         bound = bounds[(env_id, seed)]
 
@@ -507,10 +511,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         plan_time=plan_time if p2p else None,
                     )
                     if i == 0:
-                        u = env.unwrapped
+                        u = cast("WMREnv", env.unwrapped)
                         goal = u.task.overlay(0, u.sim).goal  # what the task says to draw
-                        ref_m = None if p2p else float(u.task.reference_m[0])
-                        entry = (u.world, {}, goal, ref_m)
+                        ref_m = (
+                            None if p2p else float(cast("WallFollowTask", u.task).reference_m[0])
+                        )
+                        entry: tuple[Any, dict, Any, Any] = (u.world, {}, goal, ref_m)
                         trajectories.setdefault(env_id, entry)[1][spec] = rec.trajectory
                     recs.append(rec)
                     if bar:

@@ -25,6 +25,7 @@ import platform
 import statistics
 import time
 from contextlib import contextmanager
+from typing import Any
 
 import gymnasium as gym
 
@@ -108,7 +109,9 @@ def main(argv: list[str] | None = None) -> dict:
     # accepts at the 0.05 s control step), the knob that trades accuracy for speed; with
     # --numpy, each default env again without the compiled loops
     variants = [("", True)] + ([(" (NumPy)", False)] if args.numpy and _kernels.NUMBA else [])
-    configs = [("CartPole-v1", "CartPole-v1", {}, True)]
+    configs: list[tuple[str, str, dict[str, Any], bool]] = [
+        ("CartPole-v1", "CartPole-v1", {}, True)
+    ]
     for env_id in wmr_gym.ENV_IDS:
         configs += [(env_id + tag, env_id, {}, on) for tag, on in variants]
         configs.append((f"{env_id} (physics_dt=0.0125)", env_id, {"physics_dt": 0.0125}, True))

@@ -22,7 +22,7 @@ import platform
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -41,8 +41,12 @@ from wmr_gym.trajectories import (
     uniform_scaling,
 )
 
+if TYPE_CHECKING:
+    from wmr_gym.envs.base import WMREnv
+    from wmr_gym.trajectories import Reference
+
 GOAL = (1.5, 7.0, math.pi / 2)
-THESIS_REPORTED = {  # SPEC 7; the "scaler" the thesis prints is eta^2
+THESIS_REPORTED: dict[float, dict[str, Any]] = {  # SPEC 7; the "scaler" the thesis prints is eta^2
     0.0: {"peak": 35.84, "scaler": 0.84, "travel": 18.58, "error": (0.015, 0.005, 0.0)},
     20.0: {"peak": 40.92, "scaler": 0.73, "travel": None, "error": (-0.020, 0.011, 0.0)},
 }
@@ -139,7 +143,7 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
         sat += bool(np.any(info["saturated"]))
         plan = state["plan"]
         travel = plan.duration if method == "time_optimal" else plan.travel_time_s
-        if term or trunc or steps * env.unwrapped.control_dt >= travel + settle_s:
+        if term or trunc or steps * cast("WMREnv", env.unwrapped).control_dt >= travel + settle_s:
             break
     x, y, th = info["pose"]
     rec = {
@@ -167,6 +171,8 @@ def run_wall_follow(case: str, noise: float, n_steps: int = WALL_FOLLOW_STEPS):
     env = gym.make("WMRWallFollow-v2", sensor_noise=noise, max_episode_steps=n_steps)
     ctrl = ThesisWallFollow.from_env(env)
     obs, info = env.reset(seed=0, options={"case": case})
+    d: list[float] | np.ndarray
+    h: list[float] | np.ndarray
     state, d, h, poses = None, [], [], [info["pose"]]
     # Run on past the goal (success terminates the episode; the env keeps stepping) to show
     # convergence, for exactly n_steps: counted here, not read from `truncated`, because after
@@ -180,7 +186,7 @@ def run_wall_follow(case: str, noise: float, n_steps: int = WALL_FOLLOW_STEPS):
         poses.append(info["pose"])
         if info["collision"]:
             break
-    dt = env.unwrapped.control_dt
+    dt = cast("WMREnv", env.unwrapped).control_dt
     d, h = np.array(d), np.array(h)
     inside = (np.abs(d) < 0.05) & (np.abs(h) < 2.0)
     # first time after which the errors stay inside the band
@@ -304,6 +310,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    refs: dict[str, Reference]
     p2p, runs, refs, fast = [], {}, {}, []
     jobs = [(load, m) for load in (0.0, 20.0) for m in METHODS]
     try:
