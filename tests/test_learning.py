@@ -138,9 +138,10 @@ def test_seeds_sweep_checks_its_output_paths_before_training(tmp_path):
 def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
     """30,000 timesteps of PPO with ppo.yml's point-to-pose policy (its observation fields,
     initial std and gamma; smaller rollouts) raise the deterministic policy's mean return on ten
-    fixed episodes. Measured on -v2 (training seeds 0, 1, 2, the env and the model seeded
-    alike): from -1.11, -1.08, -1.01 to +1.50, +2.10, +2.47 (on -v1 when written: -1.0..-1.1 to
-    +1.5..+2.5); the approach potential alone is worth the start's distance, 3-8 m."""
+    fixed episodes. Measured on -v2 with gamma 0.98 (training seeds 0, 1, 2, the env and the
+    model seeded alike): from -1.11, -1.08, -1.01 to +2.55, +2.61, +3.17 (with gamma 0.995:
+    +1.50, +2.10, +2.47; on -v1 when written: -1.0..-1.1 to +1.5..+2.5); the approach
+    potential alone is worth the start's distance, 3-8 m."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     from wmr_gym.agents.common import load_hyperparams, parse_literal

@@ -17,7 +17,7 @@ from gymnasium.envs.registration import register, registry
 
 from .params import THESIS_PARAMS, RobotParams
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 __all__ = [
     "RobotParams",
     "THESIS_PARAMS",

@@ -9,6 +9,11 @@
 #   best success and then lost 10-45 points of it;
 # * wall following: gamma 0.995 (a 10 s horizon at 20 Hz, long enough to see a corner coming);
 # * point to pose: clip_range 0.1 (0.2 reached its best sooner and lost more of it after);
+# * point to pose: gamma 0.98 (a 2.5 s horizon at 20 Hz) and 6 M timesteps: at 0.995 (a 10 s
+#   horizon, longer than the 2-4 s episodes) arriving sooner was worth little and the policy
+#   drove at a fraction of the torque it has, 2.3 times the task bound; gamma 0.95 did not learn in 3 M;
+#   0.98 over 3 M reached 87% held-out (it stopped short of the goal's 0.15 m), over 6 M 99%;
+#   gae_lambda 0.98 with it (advantages over ~25 steps rather than ~15) drove closer to the bound;
 # * point to pose: the policy sees only the goal-relative fields (wmr_gym.sb3.ObservationFields),
 #   not the absolute pose estimate and goal (the classical controllers read those);
 # * point to pose: train on -v2, whose reward charges lateral skid (5 per second): on -v1 every
@@ -44,14 +49,14 @@ WMRWallFollow-v2:
 
 WMRPointToPose-v2: &point_to_pose
   n_envs: 128
-  n_timesteps: !!float 3e6
+  n_timesteps: !!float 6e6
   policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.98}"
   n_steps: 64
   batch_size: 2048
   n_epochs: 10
-  gamma: 0.995
-  gae_lambda: 0.95
+  gamma: 0.98
+  gae_lambda: 0.98
   learning_rate: lin_3e-4
   ent_coef: 0.0
   clip_range: 0.1
@@ -63,8 +68,12 @@ WMRPointToPose-v2: &point_to_pose
     'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
 
-WMRPointToPose-v1:  # v2's settings; its own ObservationFields env id
+WMRPointToPose-v1:  # the settings of its runs (v2's before 0.6.0); its own ObservationFields id
   <<: *point_to_pose
+  n_timesteps: !!float 3e6
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.995}"
+  gamma: 0.995
+  gae_lambda: 0.95
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]),
     features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
     features_extractor_kwargs=dict(env_id='WMRPointToPose-v1', fields=['goal_x_robot',
