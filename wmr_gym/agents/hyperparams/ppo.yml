@@ -10,10 +10,11 @@
 # * wall following: gamma 0.995 (a 10 s horizon at 20 Hz, long enough to see a corner coming);
 # * point to pose: clip_range 0.1 (0.2 reached its best sooner and lost more of it after);
 # * point to pose: gamma 0.98 (a 2.5 s horizon at 20 Hz) and 6 M timesteps: at 0.995 (a 10 s
-#   horizon, longer than the 2-4 s episodes) arriving sooner was worth little and the policy
-#   drove at a fraction of the torque it has, 2.3 times the task bound; gamma 0.95 did not learn in 3 M;
+#   horizon, longer than the 3-6 s episodes) arriving sooner was worth little and the policy
+#   drove gently, 2.3 times the task bound; gamma 0.95 did not learn in 3 M;
 #   0.98 over 3 M reached 87% held-out (it stopped short of the goal's 0.15 m), over 6 M 99%;
-#   gae_lambda 0.98 with it (advantages over ~25 steps rather than ~15) drove closer to the bound;
+#   gae_lambda 0.98 with it (advantages over ~25 steps rather than ~15): closer to the bound
+#   on seed 0 (1.45x against 1.74x), not clearly on seed 1 (1.59x against 1.61x);
 # * point to pose: the policy sees only the goal-relative fields (wmr_gym.sb3.ObservationFields),
 #   not the absolute pose estimate and goal (the classical controllers read those);
 # * point to pose: train on -v2, whose reward charges lateral skid (5 per second): on -v1 every
