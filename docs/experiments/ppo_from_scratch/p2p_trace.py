@@ -3,9 +3,7 @@
     python docs/experiments/ppo_from_scratch/p2p_trace.py MODEL.zip SEED [SEED ...]
 """
 import sys, numpy as np, gymnasium as gym
-import wmr_gym
 from wmr_gym.agents.policy import load_policy
-from wmr_gym.controllers import TimeOptimalPointToPose
 path = sys.argv[1]; seeds = [int(s) for s in sys.argv[2:]]
 env = gym.make("WMRPointToPose-v2"); pol = load_policy(path, env=env)
 for seed in seeds:
@@ -14,7 +12,6 @@ for seed in seeds:
     while True:
         a, st = pol.predict(obs, state=st, deterministic=True)
         obs, r, term, trunc, info = env.step(a)
-        u=env.unwrapped
         rows.append((float(info["position_error_m"]), float(obs[4]), float(np.degrees(info["heading_error_rad"])), float(obs[5]), float(obs[6]), *map(float,a)))
         if term or trunc: break
     print("seed", seed, "steps", len(rows), "success", info["is_success"])
