@@ -256,10 +256,10 @@ def test_evaluate_with_statistics_of_the_wrong_kind(tmp_path, capsys):
 
 @needs_pretrained
 def test_evaluate_model_for_another_env_names_both_spaces():
-    proc = run("agents.evaluate", WF, "--env", "WMRPointToPose-v2", "--episodes", "1")
+    proc = run("agents.evaluate", WF, "--env", "WMRPointToPose-v3", "--episodes", "1")
     assert proc.returncode == 2, proc.stderr[-2000:]
     msg = last_line(proc)
-    assert "WMRWallFollow-v2.zip" in msg and "WMRPointToPose-v2" in msg
+    assert "WMRWallFollow-v2.zip" in msg and "WMRPointToPose-v3" in msg
     assert "shape=(11,)" in msg and "shape=(16,)" in msg, msg
     assert len(proc.stderr.strip().splitlines()) == 1  # one line, no traceback
 
@@ -311,7 +311,7 @@ def test_benchmark_default_envs_skip_a_point_to_pose_only_controller_with_a_note
             "kanayama",
         ]
     )
-    assert [(r["env"], r["controller"]) for r in rows] == [("WMRPointToPose-v2", "kanayama")]
+    assert [(r["env"], r["controller"]) for r in rows] == [("WMRPointToPose-v3", "kanayama")]
     assert "does not apply to WMRWallFollow-v2" in capsys.readouterr().err
 
 

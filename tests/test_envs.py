@@ -259,7 +259,7 @@ def test_wall_follow_random_starts_never_touch_a_wall():
 
 @pytest.mark.parametrize(
     "name, latest",
-    [("WMRWallFollow", "v2"), ("WMRPointToPose", "v2"), ("WMRPointToPoseGoal", "v1")],
+    [("WMRWallFollow", "v2"), ("WMRPointToPose", "v3"), ("WMRPointToPoseGoal", "v1")],
 )
 def test_v0_ids_point_to_the_latest_version(name, latest):
     """v1 changed the dynamics and observation bounds: asking for v0 is Gymnasium's error

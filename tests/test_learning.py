@@ -2,6 +2,7 @@
 (:class:`wmr_gym.sb3.ObservationFields`) and the env's own metrics in TensorBoard."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -19,7 +20,7 @@ from stable_baselines3 import PPO  # noqa: E402
 from wmr_gym.sb3 import ObservationFields, make_sb3_vec_env  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-P2P = "WMRPointToPose-v2"
+P2P = "WMRPointToPose-v3"
 FIELDS = ["goal_x_robot", "goal_y_robot", "speed"]
 
 
@@ -121,6 +122,18 @@ def test_seeds_sweep_trains_evaluates_each_seed_and_resumes(tmp_path, capsys):
     seeds(argv)  # both runs are in the summary: nothing is trained again
     assert sorted(p.name for p in (runs / "ppo").iterdir()) == before
     assert "in " in capsys.readouterr().out
+    # a fresh clone: seed 0's run folder is gone; a sweep of seed 2 keeps its curve (from the
+    # curves file) and the summary's other runs, and draws all three
+    curves = json.loads((out / "ppo_learning_curves.json").read_text())["curves"]
+    gone = summary["runs"][0]["run_dir"]
+    shutil.rmtree(gone)
+    seeds([*argv[:2], "--seeds", "2", *argv[5:]])
+    after = json.loads((out / "ppo_learning_curves.json").read_text())["curves"]
+    assert [c["run"] for c in after][:2] == [c["run"] for c in curves] and len(after) == 3
+    assert after[0] == next(c for c in curves if c["run"] == gone)
+    assert [r["seed"] for r in json.loads((out / "ppo_summary.json").read_text())["runs"]] == [
+        0, 1, 2,
+    ]  # fmt: skip
 
 
 def test_seeds_sweep_checks_its_output_paths_before_training(tmp_path):
@@ -135,34 +148,35 @@ def test_seeds_sweep_checks_its_output_paths_before_training(tmp_path):
         seeds(["--env", "CartPole-v1", "-f", str(tmp_path / "runs")])
 
 
-def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
-    """30,000 timesteps of PPO with ppo.yml's point-to-pose policy (its observation fields,
-    initial std and gamma; smaller rollouts) raise the deterministic policy's mean return on ten
-    fixed episodes. Measured on -v2 with gamma 0.98 (training seeds 0, 1, 2, the env and the
-    model seeded alike): from -1.11, -1.08, -1.01 to +2.55, +2.61, +3.17 (with gamma 0.995:
-    +1.50, +2.10, +2.47; on -v1 when written: -1.0..-1.1 to +1.5..+2.5); the approach
-    potential alone is worth the start's distance, 3-8 m."""
+def short_run(seed: int = 0, env_id: str = P2P) -> tuple[float, float]:
+    """The deterministic policy's mean return on ten fixed episodes (seeds 5000-5009, 200
+    steps), before and after 30,000 timesteps of PPO with ppo.yml's point-to-pose policy (its
+    observation fields, initial std and gamma; smaller rollouts), the env and the model seeded
+    with ``seed``. (``docs/experiments/ppo_from_scratch/learning_test_returns.py`` prints it
+    for several seeds.)"""
     from stable_baselines3.common.vec_env import VecNormalize
 
     from wmr_gym.agents.common import load_hyperparams, parse_literal
 
     torch.set_num_threads(1)
-    hp = load_hyperparams("ppo", P2P)
+    hp = load_hyperparams("ppo", env_id)
     kwargs = parse_literal(hp["policy_kwargs"])
     assert kwargs["features_extractor_class"] is ObservationFields
     short = {"max_episode_steps": 200}
-    venv = VecNormalize(make_sb3_vec_env(P2P, 32, seed=0, env_kwargs=short), gamma=hp["gamma"])
+    venv = VecNormalize(
+        make_sb3_vec_env(env_id, 32, seed=seed, env_kwargs=short), gamma=hp["gamma"]
+    )
     model = PPO(
         "MlpPolicy", venv, n_steps=64, batch_size=512, n_epochs=10, gamma=hp["gamma"],
-        learning_rate=3e-4, seed=0, device="cpu", policy_kwargs=kwargs,
+        learning_rate=3e-4, seed=seed, device="cpu", policy_kwargs=kwargs,
     )  # fmt: skip
 
     def mean_return() -> float:
         venv.training = False
         total = 0.0
-        for seed in range(5000, 5010):
-            env = gym.make(P2P, **short)
-            obs, _ = env.reset(seed=seed)
+        for ep in range(5000, 5010):
+            env = gym.make(env_id, **short)
+            obs, _ = env.reset(seed=ep)
             done = False
             while not done:
                 act = model.predict(venv.normalize_obs(obs), deterministic=True)[0]
@@ -173,7 +187,16 @@ def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
 
     before = mean_return()
     model.learn(30_000)
-    after = mean_return()
+    return before, mean_return()
+
+
+def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
+    """A short from-scratch run (:func:`short_run`, training seed 0) raises the mean return by
+    more than 1. Measured on -v3 (``learning_test_returns.py`` in docs/experiments/
+    ppo_from_scratch, training seeds 0, 1, 2): from -1.09, -1.10, -0.98 to +1.41, +1.96, +1.60
+    (on -v2: -1.11, -1.08, -1.01 to +2.55, +2.61, +3.17); the approach potential alone is worth
+    the start's distance, 3-8 m, and half its heading error."""
+    before, after = short_run(0)
     assert after > before + 1.0, (before, after)
 
 

@@ -104,6 +104,7 @@ def test_pretrained_files_are_found_and_an_unknown_id_is_named():
     assert pretrained.available() == [
         "WMRPointToPose-v1",
         "WMRPointToPose-v2",
+        "WMRPointToPose-v3",
         "WMRWallFollow-v1",
         "WMRWallFollow-v2",
     ]

@@ -16,7 +16,7 @@ def _hard_torques(n: int) -> np.ndarray:
 
 
 def test_v2_is_v1_plus_the_skid_term():
-    assert "WMRPointToPose-v2" in wmr_gym.ENV_IDS
+    assert "WMRPointToPose-v2" in wmr_gym.SUPERSEDED_ENV_IDS
     with pytest.warns(DeprecationWarning, match="WMRPointToPose-v1 is out of date"):
         v1 = gym.make("WMRPointToPose-v1")
     v2 = gym.make("WMRPointToPose-v2")

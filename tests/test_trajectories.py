@@ -212,3 +212,71 @@ def test_time_optimal_baseline_plans_keep_every_normal_load_non_negative():
         low = min(sol.n_front.min(), sol.n_rear.min(), sol.n_right.min(), sol.n_left.min())
         assert low > lowest
     assert low < -10.0  # the same plan without the constraint would tip the robot
+
+
+def _straight(length=3.0, heading=0.4):
+    start = (0.2, -0.1, heading)
+    goal = (start[0] + length * math.cos(heading), start[1] + length * math.sin(heading), heading)
+    path = HermitePath(start, goal)
+    return Reference(path, TrapezoidTiming(path.length, 10.0, 0.5))
+
+
+def test_end_speed_zero_is_rest_to_rest_bit_for_bit():
+    ref = thesis_reference()
+    default = time_optimal_scaling(P, ref, n_grid=200, grip=True)
+    zero = time_optimal_scaling(P, ref, n_grid=200, grip=True, end_speed=0.0)
+    for key in default.profiles:
+        np.testing.assert_array_equal(zero.profiles[key], default.profiles[key])
+    assert zero.travel_time_s == default.travel_time_s
+    assert default.profiles["controllable"][-1] == 0.0 and default.profiles["forward"][-1] == 0.0
+    assert float(default.reference.sample(default.reference.duration)["v"]) == pytest.approx(
+        0.0, abs=1e-9
+    )
+
+
+def test_straight_path_with_end_speed_is_faster_ends_at_that_speed_within_the_limit():
+    ref = _straight()
+    rest = time_optimal_scaling(P, ref, n_grid=300, grip=True)
+    v_end = 0.08
+    moving = time_optimal_scaling(P, ref, n_grid=300, grip=True, end_speed=v_end)
+    assert moving.travel_time_s < rest.travel_time_s
+    assert moving.profiles["forward"][-1] == pytest.approx(v_end, rel=1e-9)
+    new = moving.reference
+    end = new.sample(new.duration)
+    assert float(end["v"]) == pytest.approx(v_end, rel=1e-9)
+    assert float(end["s"]) == pytest.approx(ref.path.length, abs=1e-9)
+    # the duration is the time to cover the path: the sampled speed integrates to its length
+    t = new.grid(0.0005)
+    v = new.sample(t)["v"]
+    assert float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t))) == pytest.approx(
+        ref.path.length, rel=1e-4
+    )
+    # the torque limit still holds on the fine check grids (the same re-check as rest to rest)
+    assert moving.violation_nm < 0.01 and moving.n_infeasible == 0
+    assert peak_torque(P, new, 0.0005)[1] < 0.01
+
+
+def test_spin_with_end_speed_ends_at_that_yaw_rate():
+    from wmr_gym.trajectories import SpinPath
+
+    sp = SpinPath(0.0, 0.0, 0.3, -1.5)
+    ref = Reference(sp, TrapezoidTiming(sp.length, 3.0, 0.5))
+    rest = time_optimal_scaling(P, ref, n_grid=120, grip=True)
+    w_end = 0.15  # rad/s: s is the angle turned on a spin
+    moving = time_optimal_scaling(P, ref, n_grid=120, grip=True, end_speed=w_end)
+    end = moving.reference.sample(moving.reference.duration)
+    assert float(end["w"]) == pytest.approx(-w_end, rel=1e-9) and float(end["v"]) == 0.0
+    assert float(end["theta"]) == pytest.approx(0.3 - 1.5, abs=1e-12)
+    assert moving.travel_time_s < rest.travel_time_s and moving.violation_nm < 0.01
+
+
+def test_end_speed_is_capped_by_the_velocity_curve_and_must_be_non_negative():
+    ref = thesis_reference()
+    res = time_optimal_scaling(P, ref, n_grid=200, grip=True, end_speed=1e3)
+    prof = res.profiles
+    assert prof["forward"][-1] <= prof["mvc"][-1] + 1e-12
+    assert prof["controllable"][-1] == pytest.approx(prof["mvc"][-1], rel=1e-12)
+    assert res.violation_nm < 0.05
+    for bad in (-0.1, math.nan, math.inf):
+        with pytest.raises(ValueError, match="end_speed"):
+            time_optimal_scaling(P, ref, n_grid=50, end_speed=bad)

@@ -287,4 +287,7 @@ def test_shipped_v2_policy_is_from_scratch_holds_the_line_and_acts_as_recorded()
     assert ev["tracking_error_rms_straight_m"] <= 0.03 and ev["collision_rate"] == 0.0
     assert not any(e.collision for e in episodes)
     rms = [e.tracking_error_rms_straight_m for e in episodes]
-    assert float(np.nanmean(rms)) == pytest.approx(ev["tracking_error_rms_straight_m"], rel=1e-9)
+    # to 1e-3, not to the bit: 100 closed-loop episodes amplify the last bits in which NumPy
+    # and numba builds differ (recorded 0.0203923 m; re-run with numpy 2.4.6, numba 0.68.1:
+    # 0.0203905 m), while the success rate above is re-run exactly
+    assert float(np.nanmean(rms)) == pytest.approx(ev["tracking_error_rms_straight_m"], rel=1e-3)

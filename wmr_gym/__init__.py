@@ -1,7 +1,7 @@
 """wmr_gym: Gymnasium environments of a torque-limited 4-wheel, 2-DOF wheeled mobile robot.
 
-``import wmr_gym`` registers ``WMRWallFollow-v2``, ``WMRPointToPose-v2`` (and their predecessors
-``WMRWallFollow-v1``, ``WMRPointToPose-v1``, kept for the runs made on them) and the goal-conditioned
+``import wmr_gym`` registers ``WMRWallFollow-v2``, ``WMRPointToPose-v3`` (and their predecessors
+``WMRWallFollow-v1``, ``WMRPointToPose-v1``, ``-v2``, kept for the runs made on them) and the goal-conditioned
 ``WMRPointToPoseGoal-v1`` (``Dict`` observations, ``compute_reward``) with string entry points,
 for ``gym.make`` (one robot) and ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
 (N robots in one native vector env); nothing heavy (pymunk, pygame) is imported until an env is
@@ -17,7 +17,7 @@ from gymnasium.envs.registration import register, registry
 
 from .params import THESIS_PARAMS, RobotParams
 
-__version__ = "0.6.0"
+__version__ = "0.7.0"
 __all__ = [
     "RobotParams",
     "THESIS_PARAMS",
@@ -28,10 +28,10 @@ __all__ = [
     "__version__",
 ]
 
-ENV_IDS = ("WMRWallFollow-v2", "WMRPointToPose-v2")
+ENV_IDS = ("WMRWallFollow-v2", "WMRPointToPose-v3")
 #: Registered ids that a newer version supersedes (``gym.make`` warns; kept for the runs and
 #: policies made on them).
-SUPERSEDED_ENV_IDS = ("WMRWallFollow-v1", "WMRPointToPose-v1")
+SUPERSEDED_ENV_IDS = ("WMRWallFollow-v1", "WMRPointToPose-v1", "WMRPointToPose-v2")
 #: Goal-conditioned ids (``Dict`` observations, ``compute_reward``; not in ``ENV_IDS``, whose
 #: flat observations the controllers and benchmarks read).
 GOAL_ENV_IDS = ("WMRPointToPoseGoal-v1",)
@@ -71,8 +71,9 @@ def register_task(
 _FLAT_IDS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("WMRWallFollow-v1", "WallFollow", {"precision_weight": 0.0}),  # no precision term
     ("WMRWallFollow-v2", "WallFollow", {}),
-    ("WMRPointToPose-v1", "PointToPose", {"skid_weight": 0.0}),  # no skid term
-    ("WMRPointToPose-v2", "PointToPose", {}),
+    ("WMRPointToPose-v1", "PointToPose", {"skid_weight": 0.0, "heading_radius_m": 2.0}),
+    ("WMRPointToPose-v2", "PointToPose", {"heading_radius_m": 2.0}),  # heading within 2 m
+    ("WMRPointToPose-v3", "PointToPose", {}),
 )
 for _id, _name, _kwargs in _FLAT_IDS:
     if _id not in registry:

@@ -70,14 +70,23 @@ class EpisodeRecord:
         return d
 
 
-def task_bound_for(params, start, goal):
+def task_bound_for(params, start, goal, tolerance=None):
     """The task bound of a point-to-pose episode (:func:`wmr_gym.trajectories.task_bound`):
     the fastest of the plan families, each retimed time-optimally within the torque limits and
-    the tyres' grip, rest to rest at the goal pose. Never NaN: failed families are counted in
-    ``fallback``/``failed`` on the result."""
+    the tyres' grip, every path rest to rest; to the goal pose exactly, or, with ``tolerance``
+    (a :class:`~wmr_gym.trajectories.SuccessTolerance`, e.g. ``SuccessTolerance.from_task(
+    env.unwrapped.task)``), to the best of a sampled search of the poses and end speeds the
+    success test accepts. Never NaN: failed families are counted in ``fallback``/``failed`` on
+    the result."""
     from .trajectories import task_bound
 
-    return task_bound(params, tuple(map(float, start)), tuple(map(float, goal)), grip=True)
+    return task_bound(
+        params,
+        tuple(map(float, start)),
+        tuple(map(float, goal)),
+        grip=True,
+        tolerance=tolerance,
+    )
 
 
 def plan_time_optimal_s(params, paths, cache: dict | None = None) -> tuple[float, bool]:

@@ -25,6 +25,7 @@ EXPERTS = {
     "WMRWallFollow-v2": "ThesisWallFollow",
     "WMRPointToPose-v1": "PolarPointToPose",
     "WMRPointToPose-v2": "PolarPointToPose",
+    "WMRPointToPose-v3": "PolarPointToPose",
 }
 
 

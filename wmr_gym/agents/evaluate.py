@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         formatter_class=argparse.RawTextHelpFormatter,
     )
     ap.add_argument("path", help="model .zip")
-    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRPointToPose-v2")
+    ap.add_argument("--env", required=True, help="a wmr_gym env id, e.g. WMRPointToPose-v3")
     ap.add_argument("--episodes", type=int_at_least(1), default=100)
     ap.add_argument("--seed", type=int_at_least(0), default=0, help="first episode's seed")
     ap.add_argument("--json", default=None, help="write the summary and every episode here")

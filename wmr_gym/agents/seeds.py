@@ -1,7 +1,7 @@
 """From-scratch training over several seeds, each final policy evaluated on held-out seeds, and
 the learning curves: the evidence that a hyperparameter file learns an env.
 
-    python -m agents.seeds --env WMRWallFollow-v2 WMRPointToPose-v2 --seeds 0 1 2 \\
+    python -m agents.seeds --env WMRWallFollow-v2 WMRPointToPose-v3 --seeds 0 1 2 \\
         [--algo ppo] [-f runs/seeds] [--out docs/seeds] [--episodes 100] [--eval-seed 1000]
         [--eval-freq 100000] [-n N] [--n-envs N] [-P] [-params KEY:VALUE ...]
 
@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if problem:
             ap.error(problem)
     from .evaluate import main as evaluate
-    from .plot_curves import main as plot_curves
+    from .plot_curves import plot
     from .train import main as train
 
     out = Path(args.out)
@@ -103,40 +104,34 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 if best.is_file()
                 else None
             )
-            summary["runs"] = [
-                r for r in summary["runs"] if (r["env"], r["seed"]) != (env_id, seed)
-            ] + [
-                {
-                    "env": env_id,
-                    "seed": seed,
-                    "command": "python -m agents.train " + " ".join(cmd),
-                    "run_dir": run["run_dir"],
-                    "num_timesteps": run["num_timesteps"],
-                    "wall_time_s": run["wall_time_s"],
-                    "timesteps_per_s": run["timesteps_per_s"],
-                    "demonstrations": bool(run["behaviour_cloning"]),
-                    "eval_seeds": [args.eval_seed, args.eval_seed + args.episodes - 1],
-                    "success_rate": ev["success_rate"],
-                    "evaluation": ev_path.name,
-                    "evaluation_summary": ev,
-                    # the evaluation callback's best model (chosen on its own seeds)
-                    "best_success_rate": None if ev_best is None else ev_best["success_rate"],
-                    "best_evaluation": None if ev_best is None else best_path.name,
-                    "best_evaluation_summary": ev_best,
-                }
-            ]
-            _aggregate(summary)
-            partial = summary_path.with_suffix(".json.partial")  # written whole, then renamed
-            partial.write_text(json.dumps(summary, indent=2, default=float) + "\n")
-            partial.replace(summary_path)
-    runs = [f"{r['run_dir']}={r['env']}" for r in summary["runs"] if Path(r["run_dir"]).is_dir()]
-    if runs:
-        plot_curves(
-            runs
-            + ["--out", str(out / f"{args.algo}_learning_curves.png")]
-            + ["--data", str(out / f"{args.algo}_learning_curves.json")]
-            + ["--title", f"{args.algo.upper()} from scratch ({summary['machine']})"]
-        )
+            record = {
+                "env": env_id,
+                "seed": seed,
+                "command": "python -m agents.train " + " ".join(cmd),
+                "run_dir": run["run_dir"],
+                "num_timesteps": run["num_timesteps"],
+                "wall_time_s": run["wall_time_s"],
+                "timesteps_per_s": run["timesteps_per_s"],
+                "demonstrations": bool(run["behaviour_cloning"]),
+                "eval_seeds": [args.eval_seed, args.eval_seed + args.episodes - 1],
+                "success_rate": ev["success_rate"],
+                "evaluation": ev_path.name,
+                "evaluation_summary": ev,
+                # the evaluation callback's best model (chosen on its own seeds)
+                "best_success_rate": None if ev_best is None else ev_best["success_rate"],
+                "best_evaluation": None if ev_best is None else best_path.name,
+                "best_evaluation_summary": ev_best,
+            }
+            summary = _record(summary_path, summary, record)
+    curves = _curves(summary, out / f"{args.algo}_learning_curves.json")
+    if curves:
+        png = out / f"{args.algo}_learning_curves.png"
+        plot(curves, png, f"{args.algo.upper()} from scratch ({summary['machine']})")
+        data = out / f"{args.algo}_learning_curves.json"
+        partial = data.with_suffix(".json.partial")
+        partial.write_text(json.dumps({"curves": curves}, indent=1) + "\n")
+        partial.replace(data)
+        print(f"wrote {png} and {data}", file=sys.stderr)
     print(table(summary))
     for env_id, agg in summary["envs"].items():
         print(
@@ -151,6 +146,58 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 else ""
             )
         )
+    return summary
+
+
+def _curves(summary: dict[str, Any], data: Path) -> list[dict[str, Any]]:
+    """The learning curve of every run in the summary: read from its run folder, or, where the
+    folder is gone (another machine, a fresh clone), kept from the previous curves file
+    ``data``, so that a sweep of one env does not drop the other envs' curves. A run with
+    neither is left out, and said so."""
+    from .plot_curves import read_run
+
+    kept: dict[str, dict[str, Any]] = {}
+    if data.is_file():
+        kept = {c["run"]: c for c in json.loads(data.read_text())["curves"]}
+
+    def args_of(command: str) -> str:  # "python -m [wmr_gym.]agents.train ARGS" -> ARGS
+        return command.split("train ", 1)[-1]
+
+    curves = []
+    for r in summary["runs"]:
+        fresh = read_run(Path(r["run_dir"]), r["env"]) if Path(r["run_dir"]).is_dir() else None
+        if fresh is not None and args_of(fresh["command"]) == args_of(r["command"]):
+            curves.append(fresh)  # (the folder is this run's, not a later run's of that name)
+        elif r["run_dir"] in kept and args_of(kept[r["run_dir"]]["command"]) == args_of(
+            r["command"]
+        ):
+            curves.append(kept[r["run_dir"]])
+        else:
+            print(
+                f"{r['env']} seed {r['seed']}: no run folder {r['run_dir']} and no curve "
+                f"in {data}: left out of the curves",
+                file=sys.stderr,
+            )
+    return curves
+
+
+def _record(summary_path: Path, summary: dict[str, Any], record: dict[str, Any]) -> dict[str, Any]:
+    """Add one run to the summary file, written whole (a partial file, then renamed), under an
+    exclusive lock, re-reading the file first: sweeps of other seeds into the same ``--out``
+    may run at the same time (one per core), and none loses another's runs."""
+    import fcntl
+
+    with open(summary_path.with_suffix(".json.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if summary_path.is_file():
+            summary = json.loads(summary_path.read_text())
+        key = (record["env"], record["seed"])
+        summary["runs"] = [r for r in summary["runs"] if (r["env"], r["seed"]) != key]
+        summary["runs"].append(record)
+        _aggregate(summary)
+        partial = summary_path.with_suffix(".json.partial")
+        partial.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+        partial.replace(summary_path)
     return summary
 
 

@@ -1,7 +1,7 @@
 """Compare controllers with the thesis's baseline on the same seeded episodes.
 
     python -m benchmarks.compare [--episodes 20] [--out results/compare] [--seed 0]
-        [--env WMRWallFollow-v2 --env WMRPointToPose-v2] [--controller SPEC ...]
+        [--env WMRWallFollow-v2 --env WMRPointToPose-v3] [--controller SPEC ...]
 
 (also ``wmr-gym benchmark ...``). Every controller runs on every env over the same suite of
 seeds ``seed, seed + 1, ...``. A controller SPEC is one of:
@@ -26,15 +26,16 @@ Metrics per controller and env: success and collision rates with Wilson score in
 others as means with t-intervals (ends clipped to the metric's physical range): time to goal,
 its ratio to the episode's **task bound** (``time_ratio_task_bound``: the fastest of the plan
 families of :mod:`wmr_gym.trajectories.plans`, each retimed time-optimally under the torque
-limit and tyre grip; ``bound_fallbacks`` counts episodes where a family could not be retimed
-and was left out) and, for planning controllers, to the time-optimal time of the plan they drove
-(``time_ratio_plan``: planning loss and tracking loss apart), final position and heading error,
-wall-distance RMS error on straight walls and through corners, peak motor torque, fraction of
-time at the torque limit, energy (integral of |tau x wheel rate|), collisions (and those at
-corners). Time metrics are over successful episodes; every mean carries its episode count
-(``<metric>_n``). Writes ``results.json`` (one record per env and controller),
-``results.csv``, ``episodes.json`` (every episode), ``metrics.png`` and
-``trajectories_<env>.png``, and prints a markdown table.
+limit and tyre grip, to the best of a sampled search of the poses and end speeds the env's
+success test accepts (``task_bound(..., tolerance=...)``); ``bound_fallbacks`` counts episodes
+where a family could not be retimed and was left out) and, for planning controllers, to the
+time-optimal time of the plan they drove (``time_ratio_plan``: planning loss and tracking loss
+apart), final position and heading error, wall-distance RMS error on straight walls and through
+corners, peak motor torque, fraction of time at the torque limit, energy (integral of
+|tau x wheel rate|), collisions (and those at corners). Time metrics are over successful
+episodes; every mean carries its episode count (``<metric>_n``). Writes ``results.json`` (one
+record per env and controller), ``results.csv``, ``episodes.json`` (every episode),
+``metrics.png`` and ``trajectories_<env>.png``, and prints a markdown table.
 Results are written after every controller, so a failing one leaves the others' results whole.
 """
 
@@ -342,6 +343,26 @@ def plots(out: Path, rows: list[dict], trajectories: dict) -> list[str]:
     return names
 
 
+def episode_bound(env, seed: int, cache: dict[tuple, Any]):
+    """The task bound of ``env``'s episode ``seed`` (:func:`wmr_gym.evaluation.task_bound_for`)
+    to the states its success test accepts (:class:`~wmr_gym.trajectories.SuccessTolerance`
+    from the env's task), cached on what it depends on: start and goal pose, tolerance and
+    robot parameters (not on the env id: WMRPointToPose-v1 and -v2 draw the same start and goal
+    per seed, so their episodes share one bound)."""
+    from wmr_gym.trajectories import SuccessTolerance
+
+    u = cast("WMREnv", env.unwrapped)
+    _, info = env.reset(seed=seed)
+    start = tuple(float(q) for q in info["pose"])
+    goal = tuple(float(q) for q in info["goal"])
+    tol = SuccessTolerance.from_task(u.task)
+    params = u.params
+    key = (start, goal, tol, params)
+    if key not in cache:
+        cache[key] = task_bound_for(params, start, goal, tolerance=tol)
+    return cache[key]
+
+
 BASELINE_VARIANTS = ("thesis", "uniform", "time_optimal")
 POINT_TO_POSE_ONLY = ("baseline:uniform", "baseline:time_optimal", "kanayama")
 
@@ -399,7 +420,7 @@ def validate_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None
             if not fits or (misfits and args.envs):
                 ap.error(
                     f"--controller {spec!r} applies to point to pose only, not to "
-                    f"{', '.join(misfits)}; use --env WMRPointToPose-v2"
+                    f"{', '.join(misfits)}; use --env WMRPointToPose-v3"
                 )
             for e in misfits:
                 print(
@@ -469,7 +490,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows: list[dict] = []
     episodes: list[dict] = []
     trajectories: dict[str, tuple[Any, dict, Any, Any]] = {}
-    bounds: dict[tuple[str, int], Any] = {}
+    bounds: dict[tuple, Any] = {}
     plan_cache: dict = {}
     t0 = time.perf_counter()
     failure = None
@@ -491,12 +512,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 for i, seed in enumerate(seeds):
                     bound = None
                     if p2p:
-                        if (env_id, seed) not in bounds:
-                            _, info = env.reset(seed=seed)
-                            bounds[(env_id, seed)] = task_bound_for(
-                                cast("WMREnv", env.unwrapped).params, info["pose"], info["goal"]
-                            )
-                        bound = bounds[(env_id, seed)]
+                        bound = episode_bound(env, seed, bounds)
 
                     def plan_time(paths, _env=env):
                         return plan_time_optimal_s(_env.unwrapped.params, paths, plan_cache)
@@ -554,9 +570,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     print(markdown(rows))
     print(
         "\nx task bound: time to goal over the fastest time-optimal plan of the families "
-        "(torque limit and the driven wheels' lateral grip, not their grip along the wheel; rest to rest "
-        "at the exact goal pose; excludes settling, the "
-        "20 Hz control period and the success tolerance); x own plan: over the time-optimal time "
+        "(torque limit and the driven wheels' lateral grip, not their grip along the wheel; every "
+        "path rest to rest, except that the last may end at the success test's speed thresholds "
+        "at a target inside its position and heading tolerance, found by a sampled search; "
+        "excludes settling and the 20 Hz control period); x own plan: over the time-optimal time "
         "of the plan the controller drove. (n): a mean over n < all episodes ("
         + "; ".join(f"{k}: {v}" for k, v in OVER.items() if "time" in k)
         + ")."

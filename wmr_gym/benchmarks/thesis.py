@@ -115,7 +115,7 @@ def run_point_to_pose(load: float, method: str, realistic: bool, settle_s: float
     params = THESIS_PARAMS.replace(load_mass_kg=load)
     case = "thesis" if load == 0 else "thesis_load"
     env = gym.make(
-        "WMRPointToPose-v2",
+        "WMRPointToPose-v3",
         sensor_noise=1.0 if realistic else 0.0,
         domain_randomization=realistic,
         position_tolerance_m=1e-3,

@@ -1,4 +1,4 @@
-"""WMRPointToPose-v2: drive to a goal pose and stop there."""
+"""WMRPointToPose-v3: drive to a goal pose and stop there."""
 
 from __future__ import annotations
 
@@ -34,9 +34,11 @@ class WMRPointToPoseEnv(WMREnv):
     Per control step, the sum of named terms (``info["reward_terms"]``), from the true state:
 
     * ``approach``: potential-based shaping (Ng et al. 1999), the increase this step of
-      ``Phi = -(d + n(d) (0.5 |heading error| + 0.2 |v|))`` with ``n(d) = clip(1 - d / 2 m, 0, 1)``:
-      closing the distance, and within 2 m of the goal turning to its heading and slowing down
-      (units: m, m/rad, m per m/s); it cannot change which policy is optimal;
+      ``Phi = -(d + 0.5 |heading error| + n(d) 0.2 |v|)`` with ``n(d) = clip(1 - d / 2 m, 0, 1)``:
+      closing the distance and the heading error, and within 2 m of the goal slowing down
+      (units: m, m/rad, m per m/s); it cannot change which policy is optimal. (-v1, -v2,
+      option ``potential="distance"``: the heading error counts only within 2 m,
+      ``n(d) 0.5 |heading error|``);
     * ``torque``: ``-mean(action^2) * control_dt`` (weight 0.05);
     * ``time``: ``-0.1 * control_dt``;
     * ``skid``: ``-skid_weight * control_dt`` on every step in which the robot skids sideways
@@ -57,9 +59,15 @@ class WMRPointToPoseEnv(WMREnv):
 
     ## Arguments
     ``position_tolerance_m``, ``heading_tolerance_deg``, ``skid_weight`` (reward per second
-    of skid, >= 0), plus the options of :mod:`wmr_gym.envs.base`.
+    of skid, >= 0), ``potential`` (``"pose"``, the -v3 default, or ``"distance"``, that of -v1
+    and -v2), plus the options of :mod:`wmr_gym.envs.base`.
 
     ## Version History
+    * v3 (package 0.7.0): the shaping potential counts the heading error at every distance, not
+      only within 2 m of the goal. PPO on -v2 reached goals behind the robot by turning round,
+      driving there forwards and spinning on the spot at the goal (1.4-2.5x the task bound);
+      the potential of -v2 did not see the turn until 2 m out. Observation, dynamics, episodes
+      and success unchanged (a -v2 policy runs on -v3 as it did).
     * v2 (package 0.4.0): reward term ``skid`` (-5 per second of lateral skid). PPO from scratch
       on -v1 peaked at 92-96% success and lost 5-25 points after; among its failures, skids
       that corrupted dead reckoning (the others stopped just outside the tolerance); observation, dynamics, episodes and success unchanged (a -v1

@@ -360,6 +360,6 @@ class WMRWallFollowVectorEnv(WMRVectorEnv):
 
 
 class WMRPointToPoseVectorEnv(WMRVectorEnv):
-    """``WMRPointToPose-v1``, ``-v2`` for N robots (see :class:`~wmr_gym.envs.point_to_pose.WMRPointToPoseEnv`)."""
+    """``WMRPointToPose-v1``, ``-v2``, ``-v3`` for N robots (see :class:`~wmr_gym.envs.point_to_pose.WMRPointToPoseEnv`)."""
 
     task_class = PointToPoseTask

@@ -22,7 +22,13 @@ from .base import (
 if TYPE_CHECKING:
     from ..envs.core import Sim
 
-__all__ = ["PointToPoseTask", "THESIS_CASES", "ARENA_HALF_SIZE_M", "SKID_WEIGHT"]
+__all__ = [
+    "PointToPoseTask",
+    "THESIS_CASES",
+    "ARENA_HALF_SIZE_M",
+    "SKID_WEIGHT",
+    "HEADING_RADIUS_V2_M",
+]
 
 #: The thesis's point-to-pose cases (SPEC 7).
 THESIS_CASES: dict[str, dict[str, Any]] = {
@@ -38,6 +44,9 @@ ARENA_HALF_SIZE_M = 15.0
 #: reward per second of lateral skid (the -v2 default of option ``skid_weight``; -v1 has 0): a
 #: skid moves the robot where its encoders cannot see, so dead reckoning goes wrong
 SKID_WEIGHT = 5.0
+#: option ``heading_radius_m`` of -v1 and -v2: their shaping counts the heading error only
+#: within 2 m of the goal (-v3: at every distance, ``inf``)
+HEADING_RADIUS_V2_M = 2.0
 
 
 def wrap_angle(a):
@@ -90,8 +99,14 @@ class PointToPoseTask(Task):
         position_tolerance_m: float = 0.15,
         heading_tolerance_deg: float = 10.0,
         skid_weight: float = SKID_WEIGHT,
+        heading_radius_m: float = math.inf,
     ) -> None:
         super().__init__(n)
+        self.heading_radius_m = (
+            math.inf
+            if heading_radius_m == math.inf and not isinstance(heading_radius_m, bool)
+            else finite_option("heading_radius_m", heading_radius_m, 0.1, 1e3)
+        )
         if "skid" in self.reward_weights:  # (the goal-conditioned task has its own rewards)
             self.reward_weights["skid"] = finite_option("skid_weight", skid_weight, 0.0, 1e3)
         self.position_tolerance_m = finite_option(
@@ -140,7 +155,7 @@ class PointToPoseTask(Task):
         self.case[i] = episode.data["case"]
         d, eth = self.errors(sim)
         v = sim.plant.v_m_per_s[sim.r]
-        self.phi_prev[i] = sim.row(self.potential(d, eth, v, sim.xp), i)
+        self.phi_prev[i] = sim.row(self.shaping(sim, d, eth, v), i)
 
     # --- every step (arrays over the robots, or plain numbers: see tasks.base.ScalarMath) -----
     def errors(self, sim: Sim):
@@ -156,6 +171,17 @@ class PointToPoseTask(Task):
         """Shaping potential: distance, and within 2 m heading error and speed (m-equivalents)."""
         near = xp.clip(1.0 - d / 2.0, 0.0, 1.0)
         return -(d + near * (0.5 * abs(eth) + 0.2 * abs(v)))
+
+    def shaping(self, sim: Sim, d, eth, v):
+        """The shaping potential with this task's ``heading_radius_m``: the heading error
+        (0.5 m per rad) counts at every distance (``inf``, -v3), or only within that radius of
+        the goal, fading in linearly (-v1, -v2: 2 m, :meth:`potential`)."""
+        xp, radius = sim.xp, self.heading_radius_m
+        if radius == 2.0:  # (-v1, -v2: the same arithmetic as ever)
+            return self.potential(d, eth, v, xp)
+        near = xp.clip(1.0 - d / 2.0, 0.0, 1.0)
+        heading = 1.0 if radius == math.inf else xp.clip(1.0 - d / radius, 0.0, 1.0)
+        return -(d + heading * (0.5 * abs(eth)) + near * 0.2 * abs(v))
 
     def observe(self, sim: Sim) -> np.ndarray:
         xp, r = sim.xp, sim.r
@@ -194,7 +220,7 @@ class PointToPoseTask(Task):
         plant = sim.plant
         v, w = plant.v_m_per_s[r], plant.w_rad_per_s[r]
         a0, a1 = sim.last_action[r, 0], sim.last_action[r, 1]
-        phi = self.potential(d, eth, v, xp)
+        phi = self.shaping(sim, d, eth, v)
         contact = plant.in_contact[r]
         success = (
             (d < self.position_tolerance_m)

@@ -21,7 +21,9 @@ phase-plane grid cannot resolve a path (the profile would stop inside it), the g
 (x2, twice); a family that still fails is left out of the minimum and the bound records it as a
 **fallback** (``TaskBound.fallback``), never as a NaN.
 
-What the bound includes and excludes: see :func:`task_bound`.
+The bound is to the goal pose exactly, at rest, or (``tolerance=``, a :class:`SuccessTolerance`)
+to the poses and speeds the point-to-pose success test accepts, by a sampled search of relaxed
+targets for the fastest members. What it includes and excludes: see :func:`task_bound`.
 """
 
 from __future__ import annotations
@@ -47,6 +49,11 @@ __all__ = [
     "retime_plan",
     "task_bound",
     "wrap",
+    "SuccessTolerance",
+    "SUCCESS_SPEED_M_PER_S",
+    "SUCCESS_YAW_RATE_RAD_PER_S",
+    "INSIDE",
+    "end_speed_within",
 ]
 
 FAMILIES = (
@@ -169,12 +176,15 @@ def retime_path(
     n_grid: int | None = None,
     refinements: int = 2,
     support: bool = False,
+    end_speed: float = 0.0,
 ) -> tuple[ScalingResult | None, int]:
     """Time-optimal retiming of one path from rest to rest: ``(result or None, refinements)``.
 
     The grid starts at ``n_grid`` (default by path kind, :data:`GRID`) and doubles up to
     ``refinements`` times while the phase-plane profile gets stuck; ``None`` if it still does.
     ``support=True`` keeps every normal load >= 0 (see :func:`time_optimal_scaling`).
+    ``end_speed`` (path-parameter units: m/s on Hermite, straight and reversed paths, rad/s on a
+    spin; default 0, at rest) lets the path end at up to that speed.
     """
     n = n_grid or GRID[_kind(path)]
     dummy = Reference(path, TrapezoidTiming(path.length, 10.0, 0.5))
@@ -188,6 +198,7 @@ def retime_path(
                 margin=margin,
                 grip_fraction=grip_fraction,
                 support=support,
+                end_speed=end_speed,
             )
             return res, r
         except ValueError:
@@ -235,13 +246,16 @@ def retime_plan(
     params: RobotParams,
     family: str,
     paths: list[Any],
+    end_speed: float = 0.0,
     **kwargs: Any,
 ) -> tuple[Plan | None, int]:
     """Every path of a plan retimed time-optimally: ``(Plan or None if a path failed,
-    refinements used)``."""
+    refinements used)``. Every path runs rest to rest, except that the last one may end at up
+    to ``end_speed`` (its path-parameter units, see :func:`retime_path`; default 0)."""
     refs, used = [], 0
-    for p in paths:
-        res, r = retime_path(params, p, **kwargs)
+    for i, p in enumerate(paths):
+        last = i == len(paths) - 1
+        res, r = retime_path(params, p, end_speed=end_speed if last else 0.0, **kwargs)
         used += r
         if res is None:
             return None, used
@@ -249,14 +263,67 @@ def retime_plan(
     return Plan(family, refs), used
 
 
+#: the success test's speed thresholds, mirrored from ``PointToPoseTask.evaluate``
+#: (wmr_gym/tasks/point_to_pose.py: ``abs(v) < 0.1`` and ``abs(w) < 0.2``, hard-coded there, not
+#: options): |v| in m/s and |w| in rad/s below which a robot at the goal counts as stopped
+SUCCESS_SPEED_M_PER_S = 0.1
+SUCCESS_YAW_RATE_RAD_PER_S = 0.2
+#: relaxed targets and end speeds are taken this fraction of the way to each tolerance, so they
+#: lie strictly inside the accepted set (the success test's inequalities are strict)
+INSIDE = 0.999
+
+
+@dataclass(frozen=True)
+class SuccessTolerance:
+    """The states the point-to-pose success test accepts: position error < ``position_m`` (m),
+    |heading error| < ``heading_rad`` (rad), |v| < ``speed_m_per_s``, |w| <
+    ``yaw_rate_rad_per_s``. The defaults are the task's defaults (0.15 m, 10 deg, and the fixed
+    speed thresholds :data:`SUCCESS_SPEED_M_PER_S`, :data:`SUCCESS_YAW_RATE_RAD_PER_S`)."""
+
+    position_m: float = 0.15
+    heading_rad: float = math.radians(10.0)
+    speed_m_per_s: float = SUCCESS_SPEED_M_PER_S
+    yaw_rate_rad_per_s: float = SUCCESS_YAW_RATE_RAD_PER_S
+
+    def __post_init__(self) -> None:
+        for name in ("position_m", "heading_rad", "speed_m_per_s", "yaw_rate_rad_per_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"SuccessTolerance.{name} must be finite and >= 0, got {v!r}")
+
+    @classmethod
+    def from_task(cls, task: Any) -> SuccessTolerance:
+        """The tolerance of a ``PointToPoseTask`` (its ``position_tolerance_m`` and
+        ``heading_tolerance_rad``; the speed thresholds are fixed in the task)."""
+        return cls(float(task.position_tolerance_m), float(task.heading_tolerance_rad))
+
+
+def end_speed_within(path: Any, tolerance: SuccessTolerance, inside: float = INSIDE) -> float:
+    """The largest end speed of ``path`` (its path-parameter units) at which the body rates at
+    its end stay ``inside`` x the tolerance's |v| and |w| thresholds: a forward or reversed path
+    has |v| = s' and |w| = |kappa| s' there, a spin |w| = s'."""
+    av, aw, _, _ = (float(np.asarray(c).ravel()[0]) for c in path.rate_coeffs(path.length))
+    cap = math.inf
+    for a, lim in ((av, tolerance.speed_m_per_s), (aw, tolerance.yaw_rate_rad_per_s)):
+        if abs(a) > 1e-12:
+            cap = min(cap, lim / abs(a))
+    return inside * cap if math.isfinite(cap) else 0.0
+
+
 @dataclass
 class TaskBound:
     """The fastest plan over the families, and every family's time.
 
-    ``time_s`` the bound (s); ``family`` the fastest family; ``times`` family -> time (s) of
-    every family retimed; ``fallback`` True if a family's retiming failed even on the refined
-    grid and was left out of the minimum (``failed`` names them); ``refinements`` grid
-    refinements used.
+    ``time_s`` the bound (s); ``family`` the member that gave it; ``times`` member -> time (s)
+    of every member retimed to the exact goal pose; ``fallback`` True if a member's retiming
+    failed even on the refined grid and was left out of the minimum (``failed`` names them);
+    ``refinements`` grid refinements used. ``exact_time_s`` / ``exact_family``: the bound at the
+    exact goal pose, rest to rest (equal to ``time_s`` / ``family`` without a tolerance);
+    ``target`` the pose (x m, y m, theta rad) the bound's plan ends at (the goal, or the relaxed
+    target found inside the tolerance) and ``end_speed`` the speed of its last path there
+    (path-parameter units: m/s, or rad/s for a final spin; 0 at rest); ``tolerance`` the
+    :class:`SuccessTolerance` searched (None: exact pose); ``searched`` member -> best time (s)
+    found over the relaxed targets (inf where no candidate could be built or retimed).
     """
 
     time_s: float
@@ -266,6 +333,71 @@ class TaskBound:
     failed: list[str]
     refinements: int
     plan: Plan | None = field(default=None, repr=False)
+    exact_time_s: float = math.nan
+    exact_family: str = ""
+    target: tuple[float, float, float] | None = None
+    end_speed: float = 0.0
+    tolerance: SuccessTolerance | None = None
+    searched: dict[str, float] = field(default_factory=dict)
+
+
+def _member_scale(name: str, tangent_scale: float | None) -> float | None:
+    """The Hermite tangent scale of a member name (``forward@0.5`` -> 0.5; a bare family name:
+    ``tangent_scale``, None meaning the smoothest)."""
+    return float(name.split("@", 1)[1]) if "@" in name else tangent_scale
+
+
+def _relaxed_search(params, start, goal, name, tangent_scale, tol, kw, warm=None):
+    """Coordinate search over targets inside ``tol`` around ``goal`` for one member.
+
+    Targets lie on the position circle of radius :data:`INSIDE` x the position tolerance, at
+    direction ``phi`` from the goal and heading offset ``h`` (0 or +/- ``INSIDE`` x the heading
+    tolerance). Cold (``warm=None``, 14 plans): 8 directions (the first towards the start) at
+    the exact heading; then ``h = +/-`` at the best direction; then the direction refined by
+    +/- pi/8 and +/- pi/16. Warm (``warm=(phi, h)``, another member's best, 3 plans): that
+    target and the direction +/- pi/8 at its heading. The plan's last
+    path ends at :func:`end_speed_within`. Returns ``(time, plan, target, end_speed,
+    refinements, (phi, h))``; time inf if no candidate could be built or retimed.
+    """
+    fam, k = base_family(name), _member_scale(name, tangent_scale)
+    x1, y1, th1 = goal
+    r, dh = INSIDE * tol.position_m, INSIDE * tol.heading_rad
+    best: list[Any] = [math.inf, None, None, 0.0]
+    used = 0
+
+    def trial(phi: float, h: float) -> float:
+        nonlocal used
+        target = (x1 + r * math.cos(phi), y1 + r * math.sin(phi), th1 + h)
+        try:
+            paths = _family_paths(fam, start, target, k)
+        except ValueError:
+            return math.inf  # a cusp: no such member for this target
+        es = end_speed_within(paths[-1], tol)
+        plan, n = retime_plan(params, name, paths, end_speed=es, **kw)
+        used += n
+        t = plan.duration if plan is not None else math.inf
+        if t < best[0]:
+            best[:] = [t, plan, target, es]
+        return t
+
+    if warm is None:
+        phi0 = math.atan2(start[1] - y1, start[0] - x1)
+        phis = [phi0 + j * math.pi / 4 for j in range(8)]
+        times = [trial(p, 0.0) for p in phis]
+        phi, h, t_phi = phis[int(np.argmin(times))], 0.0, min(times)
+        if dh > 0:
+            for hh in (dh, -dh):
+                t = trial(phi, hh)
+                if t < t_phi:
+                    t_phi, h = t, hh
+    else:
+        phi, h = warm
+        t_phi = trial(phi, h)
+    for step in (math.pi / 8, math.pi / 16) if warm is None else (math.pi / 8,):
+        t, p = min((trial(phi + d, h), phi + d) for d in (step, -step))
+        if t < t_phi:
+            t_phi, phi = t, p
+    return best[0], best[1], best[2], best[3], used, (phi, h)
 
 
 def task_bound(
@@ -279,40 +411,53 @@ def task_bound(
     grip_fraction: float = 1.0,
     tangent_scale: float | None = None,
     support: bool = False,
+    tolerance: SuccessTolerance | None = None,
+    search_members: int = 2,
 ) -> TaskBound:
     """Time-optimal time (s) to the goal pose: the minimum over the plan families.
 
     **Includes**: the motor torque limits (times ``margin``), the exact velocity-dependent
     inverse dynamics of the model (viscous, Coulomb and rolling friction, wheel inertia, the
     load's pitch coupling), the tyres' lateral grip on the driven wheels (times
-    ``grip_fraction``; ``grip=False`` drops it), rest to rest, at the goal pose exactly.
-    **Excludes**: settling at the goal (no tracking error to remove, no time to meet the
-    success test's speed thresholds); Hermite tangent lengths other than the smoothest and
-    :data:`TANGENT_SCALES`; the 20 Hz control period (torque is continuous in time,
-    not held per step); the success tolerance (a controller may stop up to 0.15 m and 10 deg
-    short of the pose it is measured against); motions outside these families (blended turns
-    while moving between segments, skidding). It is therefore the best time known over these
-    plans, a bound for controllers that drive such plans, not a proof over every motion.
-    ``support=True`` adds "every normal load >= 0" (the robot does not tip); off by default,
-    because the rigid plant does not enforce it (a controller may brake harder than a real robot
-    could without tipping), so the bound without it is the one no controller can beat in the
-    plant. The time-optimal baseline plans with it on.
+    ``grip_fraction``; ``grip=False`` drops it); every path of a plan from rest to rest.
+
+    Without ``tolerance``: to the goal pose exactly, at rest. With a ``tolerance``
+    (:class:`SuccessTolerance`, the success test's accepted set): the exact-pose bound is
+    computed first, over every member; then, for the ``search_members`` fastest members, a
+    sampled search over relaxed targets strictly inside the tolerance (:data:`INSIDE` x each
+    threshold): for the fastest member, 8 directions on the position circle at the goal
+    heading, the heading at +/- its tolerance at the best direction, the direction refined (14
+    plans); for the others, that member's best target and the direction +/- pi/8 from it (3
+    plans each; see :func:`_relaxed_search`). The plan's last path arrives at the largest end speed
+    the |v| and |w| thresholds accept (m/s on a translating path, with |kappa| v inside the
+    yaw-rate threshold too; rad/s on a final spin) instead of at rest; ``time_s`` is the least
+    time over the exact and the relaxed plans
+    (never above ``exact_time_s``); ``target`` and ``end_speed`` record what the plan ends at.
+
+    **Excludes**: settling at the goal (no tracking error to remove); Hermite tangent lengths
+    other than the smoothest and :data:`TANGENT_SCALES`; motions outside these families
+    (blended turns while moving between segments, skidding); with a tolerance, relaxed targets
+    other than the sampled ones and members other than the searched ones; without one, the
+    success tolerance altogether (a controller may stop up to 0.15 m and 10 deg short of the
+    pose, at a non-zero speed). The 20 Hz control period is not modelled (torque is continuous
+    in time, not held per step, and the success test is met the instant the plan ends, not at
+    the next step): both can only make a real controller slower. It is therefore the best time
+    known over these plans (and, with a tolerance, over a sampled search of the accepted set),
+    not a proof over every motion. ``support=True`` adds "every normal load >= 0" (the robot
+    does not tip); off by default, because the rigid plant does not enforce it (a controller
+    may brake harder than a real robot could without tipping), so the bound without it is the
+    one no controller can beat in the plant. The time-optimal baseline plans with it on.
     """
+    start = tuple(map(float, start))
+    goal = tuple(map(float, goal))
     geo = plan_families(start, goal, families, tangent_scale)
+    kw = {"grip": grip, "margin": margin, "grip_fraction": grip_fraction, "support": support}
     times: dict[str, float] = {}
     failed: list[str] = []
     refined = 0
     best: Plan | None = None
     for fam, paths in geo.items():
-        plan, r = retime_plan(
-            params,
-            fam,
-            paths,
-            grip=grip,
-            margin=margin,
-            grip_fraction=grip_fraction,
-            support=support,
-        )
+        plan, r = retime_plan(params, fam, paths, **kw)
         refined += r
         if plan is None:
             failed.append(fam)
@@ -322,4 +467,25 @@ def task_bound(
             best = plan
     if best is None:  # pragma: no cover - turn-straight-turn always exists and retimes
         raise RuntimeError(f"task_bound: no plan family could be retimed from {start} to {goal}")
-    return TaskBound(best.duration, best.family, times, bool(failed), failed, refined, best)
+    out = TaskBound(best.duration, best.family, times, bool(failed), failed, refined, best)
+    out.exact_time_s, out.exact_family, out.target = best.duration, best.family, goal
+    if tolerance is None:
+        return out
+    out.tolerance = tolerance
+    warm = None  # the first member's best (direction, heading offset) seeds the others
+    for name in sorted(times, key=times.__getitem__)[: max(int(search_members), 0)]:
+        t, plan, target, es, used, found = _relaxed_search(
+            params, start, goal, name, tangent_scale, tolerance, kw, warm
+        )
+        warm = warm or found
+        out.refinements += used
+        out.searched[name] = t
+        if plan is not None and t < out.time_s:
+            out.time_s, out.family, out.plan, out.target, out.end_speed = (
+                t,
+                name,
+                plan,
+                target,
+                es,
+            )
+    return out

@@ -65,6 +65,10 @@ class ScalingResult:
         return self.eta**2
 
 
+#: a retimed profile longer than this (s) is treated as stuck (no plan here takes minutes)
+MAX_PROFILE_S = 1e3
+
+
 def peak_torque(params: RobotParams, ref: Reference, dt: float = 0.001) -> tuple[float, float]:
     """(peak |tau| over both motors in N m, worst violation of [tau_min, tau_max] in N m)."""
     sol = reference_torques(params, ref.sample(ref.grid(dt)))
@@ -209,8 +213,15 @@ def time_optimal_scaling(
     grip: bool = False,
     grip_fraction: float = 1.0,
     support: bool = False,
+    end_speed: float = 0.0,
 ) -> ScalingResult:
     """Time-optimal retiming along ``ref.path`` from rest to rest within ``margin`` x the limits.
+
+    ``end_speed`` (path-parameter units: m/s of arc length on Hermite, straight and reversed
+    paths, rad/s of angle turned on a :class:`~wmr_gym.trajectories.reference.SpinPath`; >= 0)
+    lets the profile arrive at up to that speed instead of at rest (capped by the maximum
+    velocity curve at the end); the default 0 is rest to rest. The duration is the profile's
+    time to reach the end of the path, whatever the speed there.
 
     Reachability analysis in the phase plane (as TOPP-RA, but with the exact velocity-dependent
     torque constraints, viscous friction included, which TOPP-RA's ``a s'' + b s'^2 + c`` form
@@ -221,7 +232,8 @@ def time_optimal_scaling(
     1. maximum velocity curve: the largest x at each point where some u is admissible;
     2. backward pass: the controllable sets ``[0, X_k]``, X_k the largest x (under the curve) from
        which a deceleration admissible at both ends of the interval still lands in
-       ``[0, X_{k+1}]``, with ``X_N = 0`` (stop at the goal); a short fixed-point iteration per
+       ``[0, X_{k+1}]``, with ``X_N = 0`` (stop at the goal; ``min(end_speed^2, MVC_N^2)`` with
+       an ``end_speed``); a short fixed-point iteration per
        point, since the bounds depend on the speed;
     3. forward pass from rest: the largest u admissible at both ends of its interval that stays
        in the controllable set.
@@ -235,6 +247,10 @@ def time_optimal_scaling(
     re-check on the fine time grid (``violation_nm``) measures what that costs (a few mN m at the
     default grid). ``profiles`` on the result holds the grid, the curve and both passes.
     """
+    if not (math.isfinite(end_speed) and end_speed >= 0):
+        raise ValueError(
+            f"time_optimal_scaling: end_speed must be finite and >= 0, got {end_speed!r}"
+        )
     path = ref.path
     s = np.linspace(0.0, path.length, n_grid)
     ds = s[1] - s[0]
@@ -261,6 +277,8 @@ def time_optimal_scaling(
     # 2. backward pass: X[k] = largest s'^2 at k from which the interval's constant
     #    deceleration, admissible at both its ends, still lands in [0, X[k+1]]
     X = np.zeros(n_grid)
+    if end_speed > 0:  # (0: X_N = 0 exactly, as rest to rest always was)
+        X[-1] = min(end_speed**2, mvc[-1] ** 2)
     for k in range(n_grid - 2, -1, -1):
         al_end = float(bounds(k + 1, math.sqrt(X[k + 1]))[0])
         xk = X[k + 1] - 2 * al_end * ds
@@ -306,6 +324,13 @@ def time_optimal_scaling(
             f"{s[1 + int(np.argmax(stuck))]:.3f} m of {path.length:.3f} m); refine n_grid"
         )
     timing = PhaseTiming(s, sd)
+    if not timing.duration < MAX_PROFILE_S:
+        # one interior grid point (nearly) at rest: the interval's time 2 ds / (sd_k + sd_k+1)
+        # explodes (seen: 2.5e7 s on a Hermite path with a tight end), a stuck profile too
+        raise ValueError(
+            f"time_optimal_scaling: the profile takes {timing.duration:.3g} s over "
+            f"{path.length:.3f} m (it nearly comes to rest inside the path); refine n_grid"
+        )
     new = Reference(path, timing)
     eta = ref.duration / timing.duration
     res = _result("time_optimal", params, ref, new, eta, check_dt)

@@ -15,6 +15,8 @@
 #   0.98 over 3 M reached 87% held-out (it stopped short of the goal's 0.15 m), over 6 M 99%;
 #   gae_lambda 0.98 with it (advantages over ~25 steps rather than ~15): closer to the bound
 #   on seed 0 (1.45x against 1.74x), not clearly on seed 1 (1.59x against 1.61x);
+# * point to pose -v3 (the shaping counts the heading error at every distance): 9 M timesteps;
+#   on -v2 a policy reached goals behind the robot by turning round and spinning at the goal;
 # * point to pose: the policy sees only the goal-relative fields (wmr_gym.sb3.ObservationFields),
 #   not the absolute pose estimate and goal (the classical controllers read those);
 # * point to pose: train on -v2, whose reward charges lateral skid (5 per second): on -v1 every
@@ -48,9 +50,9 @@ WMRWallFollow-v2:
         hold: {precision: 0.0}
         until_fraction: 0.5
 
-WMRPointToPose-v2: &point_to_pose
+WMRPointToPose-v3: &point_to_pose
   n_envs: 128
-  n_timesteps: !!float 6e6
+  n_timesteps: !!float 9e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.98}"
   n_steps: 64
@@ -64,10 +66,19 @@ WMRPointToPose-v2: &point_to_pose
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]),
     features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
-    features_extractor_kwargs=dict(env_id='WMRPointToPose-v2', fields=['goal_x_robot',
+    features_extractor_kwargs=dict(env_id='WMRPointToPose-v3', fields=['goal_x_robot',
     'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
     'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
+
+WMRPointToPose-v2:  # the settings of its runs (0.6.0); its own ObservationFields id
+  <<: *point_to_pose
+  n_timesteps: !!float 6e6
+  policy_kwargs: "dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]),
+    features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
+    features_extractor_kwargs=dict(env_id='WMRPointToPose-v2', fields=['goal_x_robot',
+    'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
+    'yaw_rate', 'last_action_left', 'last_action_right']))"
 
 WMRPointToPose-v1:  # the settings of its runs (v2's before 0.6.0); its own ObservationFields id
   <<: *point_to_pose

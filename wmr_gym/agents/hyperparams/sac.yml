@@ -73,6 +73,14 @@ WMRPointToPose-v2: &point_to_pose
     'yaw_rate', 'last_action_left', 'last_action_right']))"
   env_kwargs: {}
 
+WMRPointToPose-v3:  # v2's settings (not run on v3); its own ObservationFields env id
+  <<: *point_to_pose
+  policy_kwargs: "dict(log_std_init=-1.6, net_arch=[128, 128],
+    features_extractor_class=__import__('wmr_gym.sb3', fromlist=['ObservationFields']).ObservationFields,
+    features_extractor_kwargs=dict(env_id='WMRPointToPose-v3', fields=['goal_x_robot',
+    'goal_y_robot', 'cos_heading_error', 'sin_heading_error', 'goal_distance', 'speed',
+    'yaw_rate', 'last_action_left', 'last_action_right']))"
+
 WMRPointToPose-v1:  # v2's settings; its own ObservationFields env id
   <<: *point_to_pose
   policy_kwargs: "dict(log_std_init=-1.6, net_arch=[128, 128],
