@@ -1,11 +1,14 @@
 """Point-to-pose speed of a PPO model, as the benchmark scores it, and where the time goes.
 
-    python docs/experiments/ppo_from_scratch/p2p_speed.py MODEL.zip [--phases]
+    python docs/experiments/ppo_from_scratch/p2p_speed.py MODEL.zip [--phases] [--bounds FILE]
 
 Prints success on the held-out seeds 1000..1099 (time to the goal, final error) and, on the
 benchmark's seeds 0..19, the time to the goal over each episode's task bound (mean, median,
-fastest). The bounds are read from the committed benchmark (docs/compare/episodes.json): they
-depend on the seed's start and goal only, not on the controller. ``--phases`` adds, per
+fastest). The bounds are read from a benchmark's episodes (``--bounds``, default the committed
+docs/compare/episodes.json; its point-to-pose rows, any version: they draw the same episodes):
+they depend on the seed's start and goal (and, since 0.7.0, the tolerance), not on the
+controller. Session 7's figures used 0.6.0's file (``git show dcbaeac:docs/compare/episodes.json``,
+the exact-pose bound) so that they compare with session 6's. ``--phases`` adds, per
 benchmark seed, when the robot first came within 0.3 m and 0.15 m of the goal (in units of the
 bound), whether it backed up (v < -0.5 m/s), and when the episode succeeded.
 """
@@ -20,17 +23,18 @@ import numpy as np
 from wmr_gym.agents.policy import load_policy
 from wmr_gym.evaluation import run_episode
 
-ENV = "WMRPointToPose-v2"
+ENV = "WMRPointToPose-v3"
 EPISODES = Path(__file__).resolve().parents[3] / "docs" / "compare" / "episodes.json"
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
 ap.add_argument("--phases", action="store_true")
+ap.add_argument("--bounds", type=Path, default=EPISODES)
 args = ap.parse_args()
 bound = {
     e["seed"]: e["task_bound_s"]
-    for e in json.loads(EPISODES.read_text())
-    if e["env"] == ENV and e["controller"] == "baseline"
+    for e in json.loads(args.bounds.read_text())
+    if e["env"].startswith("WMRPointToPose-v") and e["controller"] == "baseline"
 }
 env = gym.make(ENV)
 pol = load_policy(args.model, env=env)
