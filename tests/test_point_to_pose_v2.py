@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from vector_agreement import assert_vector_matches_singles
 
 import wmr_gym
 from wmr_gym.tasks.point_to_pose import SKID_WEIGHT
@@ -51,23 +52,10 @@ def test_v2_is_v1_plus_the_skid_term():
 def test_skid_weight_option_and_vector_env_agree():
     env = gym.make("WMRPointToPose-v2", skid_weight=1.5)
     assert env.unwrapped.task.reward_weights["skid"] == 1.5
-    venv = gym.make_vec(
-        "WMRPointToPose-v2", num_envs=3, vectorization_mode="vector_entry_point", skid_weight=1.5
+    infos = assert_vector_matches_singles(
+        "WMRPointToPose-v2", (10, 11, 12), _hard_torques(60), "skid", abs_term=0.0, skid_weight=1.5
     )
-    venv.reset(seed=[10, 11, 12])
-    singles = [gym.make("WMRPointToPose-v2", skid_weight=1.5) for _ in range(3)]
-    for k, e in enumerate(singles):
-        e.reset(seed=10 + k)
-    seen = 0
-    for a in _hard_torques(60):
-        _, rv, tv, uv, iv = venv.step(np.tile(a, (3, 1)))
-        for k, e in enumerate(singles):
-            _, r, *_rest, info = e.step(a)
-            assert rv[k] == pytest.approx(r, abs=1e-9)
-            assert iv["reward_terms"]["skid"][k] == info["reward_terms"]["skid"]
-            seen += bool(info["skidding"])
-        if (tv | uv).any():
-            break
+    seen = sum(bool(i["skidding"]) for step in infos for i in step)
     assert seen > 0
 
 

@@ -5,6 +5,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from vector_agreement import assert_vector_matches_singles
 
 import wmr_gym
 from wmr_gym.tasks.point_to_pose import HEADING_RADIUS_V2_M
@@ -99,21 +100,7 @@ def test_bad_heading_radius_is_named(bad):
 
 def test_potential_option_and_vector_env_agree():
     assert gym.make("WMRPointToPose-v3").unwrapped.task.heading_radius_m == math.inf
-    venv = gym.make_vec("WMRPointToPose-v3", num_envs=3, vectorization_mode="vector_entry_point")
-    venv.reset(seed=[20, 21, 22])
-    singles = [gym.make("WMRPointToPose-v3") for _ in range(3)]
-    for k, e in enumerate(singles):
-        e.reset(seed=20 + k)
-    for a in _hard_torques(60):
-        _, rv, tv, uv, iv = venv.step(np.tile(a, (3, 1)))
-        for k, e in enumerate(singles):
-            _, r, *_rest, info = e.step(a)
-            assert rv[k] == pytest.approx(r, abs=1e-9)
-            assert iv["reward_terms"]["approach"][k] == pytest.approx(
-                info["reward_terms"]["approach"], abs=1e-9
-            )
-        if (tv | uv).any():
-            break
+    assert_vector_matches_singles("WMRPointToPose-v3", (20, 21, 22), _hard_torques(60), "approach")
     # and the option gives v2's potential on the v3 id
     e2 = gym.make("WMRPointToPose-v3", heading_radius_m=HEADING_RADIUS_V2_M)
     e3 = gym.make("WMRPointToPose-v2")

@@ -5,6 +5,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from vector_agreement import assert_vector_matches_singles
 
 import wmr_gym
 from wmr_gym.tasks.wall_follow import PRECISION_CAP_M, PRECISION_WEIGHT
@@ -76,26 +77,10 @@ def test_precision_term_is_the_capped_error_per_metre_followed(x0):
 def test_precision_weight_option_and_vector_env_agree():
     env = gym.make("WMRWallFollow-v2", precision_weight=2.5)
     assert env.unwrapped.task.reward_weights["precision"] == 2.5
-    venv = gym.make_vec(
-        "WMRWallFollow-v2",
-        num_envs=3,
-        vectorization_mode="vector_entry_point",
+    assert_vector_matches_singles(
+        "WMRWallFollow-v2", (10, 11, 12), _hard_torques(40), "precision", abs_term=1e-12,
         precision_weight=2.5,
-    )
-    venv.reset(seed=[10, 11, 12])
-    singles = [gym.make("WMRWallFollow-v2", precision_weight=2.5) for _ in range(3)]
-    for k, e in enumerate(singles):
-        e.reset(seed=10 + k)
-    for a in _hard_torques(40):
-        _, rv, tv, uv, iv = venv.step(np.tile(a, (3, 1)))
-        for k, e in enumerate(singles):
-            _, r, *_rest, info = e.step(a)
-            assert rv[k] == pytest.approx(r, abs=1e-9)
-            assert iv["reward_terms"]["precision"][k] == pytest.approx(
-                info["reward_terms"]["precision"], abs=1e-12
-            )
-        if (tv | uv).any():
-            break
+    )  # fmt: skip
 
 
 @pytest.mark.parametrize("bad", [-1.0, float("nan"), True, "5", 1e4])
