@@ -193,8 +193,8 @@ def short_run(seed: int = 0, env_id: str = P2P) -> tuple[float, float]:
 def test_a_short_from_scratch_run_improves_the_policy_on_fixed_seeds():
     """A short from-scratch run (:func:`short_run`, training seed 0) raises the mean return by
     more than 1. Measured on -v3 (``learning_test_returns.py`` in docs/experiments/
-    ppo_from_scratch, training seeds 0, 1, 2): from -1.09, -1.10, -0.98 to +1.41, +1.96, +1.60
-    (on -v2: -1.11, -1.08, -1.01 to +2.55, +2.61, +3.17); the approach potential alone is worth
+    ppo_from_scratch, training seeds 0, 1, 2; ``logs/s7_learning_test_returns.txt``): from
+    -1.09, -1.10, -0.98 to +1.41, +1.96, +1.60 (on -v2: -1.11, -1.08, -1.01 to +2.55, +2.61, +3.17); the approach potential alone is worth
     the start's distance, 3-8 m, and half its heading error."""
     before, after = short_run(0)
     assert after > before + 1.0, (before, after)
@@ -229,3 +229,28 @@ def test_package_ships_a_run_with_its_provenance_and_checks_before_copying(tmp_p
     with pytest.raises(SystemExit, match="command.txt"):
         package([str(run_dir), "--dest", str(empty)])
     assert not empty.exists()
+
+
+def test_seeds_curves_match_runs_by_folder_and_arguments(tmp_path):
+    """A run's curve is its folder's only if the folder holds that run (a fresh clone numbers
+    runs from 1 again): otherwise the curve kept from the curves file, matched on the folder
+    and the arguments, quoted as ``command.txt`` quotes them or not."""
+    import shlex
+
+    from wmr_gym.agents.seeds import _curves
+
+    args = ["--env", P2P, "--seed", "0", "-params", "policy_kwargs:dict(net_arch=[64])"]
+    run = str(tmp_path / "runs" / "ppo" / f"{P2P}_1")
+    record = {"env": P2P, "seed": 0, "run_dir": run}
+    record["command"] = "python -m agents.train " + shlex.join(args)
+    curve = {
+        "run": run,
+        "label": P2P,
+        "command": "python -m wmr_gym.agents.train " + shlex.join(args),
+    }
+    data = tmp_path / "curves.json"
+    data.write_text(json.dumps({"curves": [curve]}))
+    assert _curves({"runs": [record]}, data) == [curve]  # the folder is gone: the kept curve
+    other = {**curve, "command": "python -m wmr_gym.agents.train --env X --seed 1"}
+    data.write_text(json.dumps({"curves": [other]}))
+    assert _curves({"runs": [record]}, data) == []  # same folder name, another run: not it

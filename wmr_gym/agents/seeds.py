@@ -22,9 +22,13 @@ before the first run; a run already in ``<algo>_summary.json`` is not repeated u
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import platform
+import shlex
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -107,7 +111,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             record = {
                 "env": env_id,
                 "seed": seed,
-                "command": "python -m agents.train " + " ".join(cmd),
+                "command": "python -m agents.train " + shlex.join(cmd),
                 "run_dir": run["run_dir"],
                 "num_timesteps": run["num_timesteps"],
                 "wall_time_s": run["wall_time_s"],
@@ -123,15 +127,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 "best_evaluation_summary": ev_best,
             }
             summary = _record(summary_path, summary, record)
-    curves = _curves(summary, out / f"{args.algo}_learning_curves.json")
-    if curves:
-        png = out / f"{args.algo}_learning_curves.png"
-        plot(curves, png, f"{args.algo.upper()} from scratch ({summary['machine']})")
+    with _locked(summary_path):  # (another sweep into --out may be writing them too)
+        if summary_path.is_file():
+            summary = json.loads(summary_path.read_text())
         data = out / f"{args.algo}_learning_curves.json"
-        partial = data.with_suffix(".json.partial")
-        partial.write_text(json.dumps({"curves": curves}, indent=1) + "\n")
-        partial.replace(data)
-        print(f"wrote {png} and {data}", file=sys.stderr)
+        curves = _curves(summary, data)
+        if curves:
+            png = out / f"{args.algo}_learning_curves.png"
+            plot(curves, png, f"{args.algo.upper()} from scratch ({summary['machine']})")
+            _write_whole(data, json.dumps({"curves": curves}, indent=1) + "\n")
+            print(f"wrote {png} and {data}", file=sys.stderr)
     print(table(summary))
     for env_id, agg in summary["envs"].items():
         print(
@@ -156,22 +161,24 @@ def _curves(summary: dict[str, Any], data: Path) -> list[dict[str, Any]]:
     neither is left out, and said so."""
     from .plot_curves import read_run
 
-    kept: dict[str, dict[str, Any]] = {}
+    def args_of(command: str) -> tuple[str, ...]:  # "python -m [wmr_gym.]agents.train ARGS"
+        return tuple(shlex.split(command.split("train ", 1)[-1]))
+
+    # a run is its folder and its arguments: a fresh clone numbers its runs from 1 again, so a
+    # folder name alone may be another run's
+    kept: dict[tuple[str, tuple[str, ...]], dict[str, Any]] = {}
     if data.is_file():
-        kept = {c["run"]: c for c in json.loads(data.read_text())["curves"]}
-
-    def args_of(command: str) -> str:  # "python -m [wmr_gym.]agents.train ARGS" -> ARGS
-        return command.split("train ", 1)[-1]
-
+        kept = {
+            (c["run"], args_of(c["command"])): c for c in json.loads(data.read_text())["curves"]
+        }
     curves = []
     for r in summary["runs"]:
+        key = (r["run_dir"], args_of(r["command"]))
         fresh = read_run(Path(r["run_dir"]), r["env"]) if Path(r["run_dir"]).is_dir() else None
-        if fresh is not None and args_of(fresh["command"]) == args_of(r["command"]):
-            curves.append(fresh)  # (the folder is this run's, not a later run's of that name)
-        elif r["run_dir"] in kept and args_of(kept[r["run_dir"]]["command"]) == args_of(
-            r["command"]
-        ):
-            curves.append(kept[r["run_dir"]])
+        if fresh is not None and args_of(fresh["command"]) == key[1]:
+            curves.append(fresh)
+        elif key in kept:
+            curves.append(kept[key])
         else:
             print(
                 f"{r['env']} seed {r['seed']}: no run folder {r['run_dir']} and no curve "
@@ -185,20 +192,33 @@ def _record(summary_path: Path, summary: dict[str, Any], record: dict[str, Any])
     """Add one run to the summary file, written whole (a partial file, then renamed), under an
     exclusive lock, re-reading the file first: sweeps of other seeds into the same ``--out``
     may run at the same time (one per core), and none loses another's runs."""
-    import fcntl
-
-    with open(summary_path.with_suffix(".json.lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with _locked(summary_path):
         if summary_path.is_file():
             summary = json.loads(summary_path.read_text())
         key = (record["env"], record["seed"])
         summary["runs"] = [r for r in summary["runs"] if (r["env"], r["seed"]) != key]
         summary["runs"].append(record)
         _aggregate(summary)
-        partial = summary_path.with_suffix(".json.partial")
-        partial.write_text(json.dumps(summary, indent=2, default=float) + "\n")
-        partial.replace(summary_path)
+        _write_whole(summary_path, json.dumps(summary, indent=2, default=float) + "\n")
     return summary
+
+
+@contextlib.contextmanager
+def _locked(summary_path: Path) -> Iterator[None]:
+    """An exclusive lock (``<summary>.lock`` beside it) over reading and writing the summary and
+    the curves: sweeps of other seeds into the same ``--out`` wait for it."""
+    import fcntl
+
+    with open(summary_path.with_suffix(".json.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
+def _write_whole(path: Path, text: str) -> None:
+    """Write a file whole: a partial file of this process, then renamed over ``path``."""
+    partial = path.with_name(f"{path.name}.{os.getpid()}.partial")
+    partial.write_text(text)
+    partial.replace(path)
 
 
 def table(summary: dict[str, Any]) -> str:

@@ -372,10 +372,11 @@ def parse_literal_or_keep(value: Any) -> Any:
 def next_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
     base = log_folder / algo
     base.mkdir(parents=True, exist_ok=True)
-    # one past the highest number used, as rl-zoo3 numbers its runs (a number whose folder was
-    # deleted is not reused); mkdir claims it atomically, so runs started together get their own
+    # one past the highest number there, as rl-zoo3 numbers its runs (a deleted run's number is
+    # not reused unless it was the highest); mkdir claims it atomically, so runs started
+    # together get their own
     used = [p.name[len(env_id) + 1 :] for p in base.glob(f"{env_id}_*")]
-    k = max((int(u) for u in used if u.isdigit()), default=0) + 1
+    k = max((int(u) for u in used if u.isascii() and u.isdigit()), default=0) + 1
     while True:
         path = base / f"{env_id}_{k}"
         try:

@@ -37,8 +37,8 @@ class WMRPointToPoseEnv(WMREnv):
       ``Phi = -(d + 0.5 |heading error| + n(d) 0.2 |v|)`` with ``n(d) = clip(1 - d / 2 m, 0, 1)``:
       closing the distance and the heading error, and within 2 m of the goal slowing down
       (units: m, m/rad, m per m/s); it cannot change which policy is optimal. (-v1, -v2,
-      option ``potential="distance"``: the heading error counts only within 2 m,
-      ``n(d) 0.5 |heading error|``);
+      option ``heading_radius_m=2``: the heading error counts only within that radius,
+      ``clip(1 - d / heading_radius_m, 0, 1) 0.5 |heading error|``);
     * ``torque``: ``-mean(action^2) * control_dt`` (weight 0.05);
     * ``time``: ``-0.1 * control_dt``;
     * ``skid``: ``-skid_weight * control_dt`` on every step in which the robot skids sideways
@@ -59,7 +59,8 @@ class WMRPointToPoseEnv(WMREnv):
 
     ## Arguments
     ``position_tolerance_m``, ``heading_tolerance_deg``, ``skid_weight`` (reward per second
-    of skid, >= 0), ``potential`` (``"pose"``, the -v3 default, or ``"distance"``, that of -v1
+    of skid, >= 0), ``heading_radius_m`` (m, > 0: the distance within which the shaping counts the
+    heading error, fading in linearly; ``inf``, the -v3 default, at every distance; 2 on -v1
     and -v2), plus the options of :mod:`wmr_gym.envs.base`.
 
     ## Version History

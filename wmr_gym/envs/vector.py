@@ -1,7 +1,7 @@
 """Native vector envs: N robots stepped together, on the same task code as the single env.
 
 ``gym.make_vec("WMRWallFollow-v2", num_envs=256, vectorization_mode="vector_entry_point")``
-(or ``"WMRPointToPose-v2"``) returns a :class:`WMRVectorEnv`: a
+(or ``"WMRPointToPose-v3"``) returns a :class:`WMRVectorEnv`: a
 ``gymnasium.vector.VectorEnv`` whose N sub-envs live in one pymunk ``Space``
 (:class:`~wmr_gym.plant.BatchPlant`), with dynamics, sensors, rewards and resets computed for
 all of them at once in NumPy. It follows Gymnasium 1.x's conventions:

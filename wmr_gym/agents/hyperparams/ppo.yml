@@ -19,7 +19,7 @@
 #   on -v2 a policy reached goals behind the robot by turning round and spinning at the goal;
 # * point to pose: the policy sees only the goal-relative fields (wmr_gym.sb3.ObservationFields),
 #   not the absolute pose estimate and goal (the classical controllers read those);
-# * point to pose: train on -v2, whose reward charges lateral skid (5 per second): on -v1 every
+# * point to pose: train on -v2 or later, whose reward charges lateral skid (5 per second): on -v1 every
 #   setting peaked at 92-96% and lost 5-25 points after (skids corrupting dead reckoning);
 #   the same settings on -v2 did not (agents/README.md; the -v1 entry stays for its runs);
 # 128 envs x 64 steps per rollout (8192 samples, 4 minibatches of 2048, 10 epochs): sized for
