@@ -72,7 +72,7 @@ _FLAT_IDS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("WMRWallFollow-v1", "WallFollow", {"precision_weight": 0.0}),  # no precision term
     ("WMRWallFollow-v2", "WallFollow", {}),
     ("WMRPointToPose-v1", "PointToPose", {"skid_weight": 0.0, "heading_radius_m": 2.0}),
-    ("WMRPointToPose-v2", "PointToPose", {"heading_radius_m": 2.0}),  # heading within 2 m
+    ("WMRPointToPose-v2", "PointToPose", {"heading_radius_m": 2.0}),  # = HEADING_RADIUS_V2_M
     ("WMRPointToPose-v3", "PointToPose", {}),
 )
 for _id, _name, _kwargs in _FLAT_IDS:

@@ -177,7 +177,7 @@ class PointToPoseTask(Task):
         (0.5 m per rad) counts at every distance (``inf``, -v3), or only within that radius of
         the goal, fading in linearly (-v1, -v2: 2 m, :meth:`potential`)."""
         xp, radius = sim.xp, self.heading_radius_m
-        if radius == 2.0:  # (-v1, -v2: the same arithmetic as ever)
+        if radius == HEADING_RADIUS_V2_M:  # (-v1, -v2: the same arithmetic as ever)
             return self.potential(d, eth, v, xp)
         near = xp.clip(1.0 - d / 2.0, 0.0, 1.0)
         heading = 1.0 if radius == math.inf else xp.clip(1.0 - d / radius, 0.0, 1.0)
