@@ -3,7 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from vector_agreement import assert_vector_matches_singles
+from version_checks import assert_vector_matches_singles
 
 import wmr_gym
 from wmr_gym.tasks.point_to_pose import SKID_WEIGHT

@@ -5,9 +5,8 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from vector_agreement import assert_vector_matches_singles
+from version_checks import assert_vector_matches_singles, superseded_and_current
 
-import wmr_gym
 from wmr_gym.tasks.point_to_pose import HEADING_RADIUS_V2_M
 
 
@@ -26,11 +25,7 @@ def _phi(d: float, eth: float, v: float, heading_everywhere: bool) -> float:
 
 
 def test_v3_is_v2_with_the_heading_potential_everywhere():
-    assert "WMRPointToPose-v3" in wmr_gym.ENV_IDS
-    assert "WMRPointToPose-v2" in wmr_gym.SUPERSEDED_ENV_IDS
-    with pytest.warns(DeprecationWarning, match="WMRPointToPose-v2 is out of date"):
-        v2 = gym.make("WMRPointToPose-v2")
-    v3 = gym.make("WMRPointToPose-v3")
+    v2, v3 = superseded_and_current("WMRPointToPose-v2", "WMRPointToPose-v3")
     steps = far = 0
     for seed in (0, 1, 2, 3):
         o2, _ = v2.reset(seed=seed)

@@ -5,9 +5,8 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from vector_agreement import assert_vector_matches_singles
+from version_checks import assert_vector_matches_singles, superseded_and_current
 
-import wmr_gym
 from wmr_gym.tasks.wall_follow import PRECISION_CAP_M, PRECISION_WEIGHT
 
 
@@ -19,11 +18,7 @@ def _hard_torques(n: int, seed: int = 3) -> np.ndarray:
 
 
 def test_v2_is_v1_plus_the_precision_term():
-    assert "WMRWallFollow-v2" in wmr_gym.ENV_IDS
-    assert "WMRWallFollow-v1" in wmr_gym.SUPERSEDED_ENV_IDS
-    with pytest.warns(DeprecationWarning, match="WMRWallFollow-v1 is out of date"):
-        v1 = gym.make("WMRWallFollow-v1")
-    v2 = gym.make("WMRWallFollow-v2")
+    v1, v2 = superseded_and_current("WMRWallFollow-v1", "WMRWallFollow-v2")
     assert v1.unwrapped.task.reward_weights["precision"] == 0.0
     assert v2.unwrapped.task.reward_weights["precision"] == PRECISION_WEIGHT == 10.0
     charged = steps = 0

@@ -194,6 +194,18 @@ def finite_at_least(minimum: float, strict: bool = False):
     return parse
 
 
+def write_whole(path: Path, data: str | bytes) -> None:
+    """Write a file whole: a temporary file of this process beside it, then renamed over
+    ``path``, so a kill mid-write (or another process writing the same file) never leaves a
+    half-written file under the final name."""
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    if isinstance(data, bytes):
+        tmp.write_bytes(data)
+    else:
+        tmp.write_text(data)
+    tmp.replace(path)
+
+
 def check_output_file(path: str | os.PathLike, flag: str) -> str | None:
     """``None`` if ``path`` can be written now (tried, and left as it was), else the error."""
     p = Path(path)

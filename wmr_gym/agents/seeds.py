@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import platform
 import shlex
 import sys
@@ -32,7 +31,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .common import check_output_dir, check_wmr_env, fail, int_at_least, machine
+from .common import check_output_dir, check_wmr_env, fail, int_at_least, machine, write_whole
 
 
 def _machine() -> str:
@@ -135,7 +134,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if curves:
             png = out / f"{args.algo}_learning_curves.png"
             plot(curves, png, f"{args.algo.upper()} from scratch ({summary['machine']})")
-            _write_whole(data, json.dumps({"curves": curves}, indent=1) + "\n")
+            write_whole(data, json.dumps({"curves": curves}, indent=1) + "\n")
             print(f"wrote {png} and {data}", file=sys.stderr)
     print(table(summary))
     for env_id, agg in summary["envs"].items():
@@ -199,7 +198,7 @@ def _record(summary_path: Path, summary: dict[str, Any], record: dict[str, Any])
         summary["runs"] = [r for r in summary["runs"] if (r["env"], r["seed"]) != key]
         summary["runs"].append(record)
         _aggregate(summary)
-        _write_whole(summary_path, json.dumps(summary, indent=2, default=float) + "\n")
+        write_whole(summary_path, json.dumps(summary, indent=2, default=float) + "\n")
     return summary
 
 
@@ -212,13 +211,6 @@ def _locked(summary_path: Path) -> Iterator[None]:
     with open(summary_path.with_suffix(".json.lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         yield
-
-
-def _write_whole(path: Path, text: str) -> None:
-    """Write a file whole: a partial file of this process, then renamed over ``path``."""
-    partial = path.with_name(f"{path.name}.{os.getpid()}.partial")
-    partial.write_text(text)
-    partial.replace(path)
 
 
 def table(summary: dict[str, Any]) -> str:

@@ -74,6 +74,7 @@ from .common import (
     load_hyperparams,
     make_vec_env,
     parse_literal,
+    write_whole,
 )
 from .normalization import (
     NormStats,
@@ -499,9 +500,7 @@ def save_model(model: Any, path: Path) -> None:
     """``model.save`` through a temporary file: a kill mid-save leaves the old file whole."""
     buf = io.BytesIO()
     model.save(buf)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(buf.getvalue())
-    tmp.replace(path)
+    write_whole(path, buf.getvalue())
 
 
 @dataclass

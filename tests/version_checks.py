@@ -1,9 +1,22 @@
-"""One check the version tests share: the native vector env's rewards and a reward term equal
-the single envs' on the same seeds and actions."""
+"""What the version tests share: the superseded id and its successor, made; and the native
+vector env's rewards and a reward term equal to the single envs' on the same seeds and
+actions."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
+
+import wmr_gym
+
+
+def superseded_and_current(old_id, new_id, **kwargs):
+    """``(gym.make(old_id), gym.make(new_id))``, after checking that ``new_id`` is a current id,
+    ``old_id`` a superseded one, and that making ``old_id`` warns that it is out of date."""
+    assert new_id in wmr_gym.ENV_IDS
+    assert old_id in wmr_gym.SUPERSEDED_ENV_IDS
+    with pytest.warns(DeprecationWarning, match=f"{old_id} is out of date"):
+        old = gym.make(old_id, **kwargs)
+    return old, gym.make(new_id, **kwargs)
 
 
 def assert_vector_matches_singles(env_id, seeds, actions, term, abs_term=1e-9, **kwargs):
